@@ -1,0 +1,311 @@
+"""Compile steps 7-8: solve the sorted blocks and build the CasADi DAE.
+
+Each block from `sort_blt` is solved in order. A scalar equation linear in its unknown,
+or a block of equations linear in its unknowns, is solved symbolically. A nonlinear
+block is torn: a few tearing variables are kept as algebraic unknowns `z` of the DAE
+(their equations become its residuals), the rest of the block is solved explicitly from
+them. What sorts to an ODE (no `z`) is integrated by CVODES, the rest by IDAS.
+
+The result, `DAE`, holds states `x`, algebraics `z`, tunable parameters `p` and the held
+inputs `d` written by sampled blocks, with every name in `component.variable` form and
+expressions for every variable of the model (`outputs`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import casadi as ca
+import networkx as nx
+import numpy as np
+
+from .flat import FlatSystem
+from .flatten import CompileError
+from .structure import Block, states_of
+
+
+@dataclass
+class DAE:
+    t: ca.SX
+    x: list[str]
+    z: list[str]
+    p: list[str]
+    d: list[str]
+    xs: ca.SX
+    zs: ca.SX
+    ps: ca.SX
+    ds: ca.SX
+    ode: ca.SX
+    alg: ca.SX
+    names: list[str]
+    exprs: ca.SX
+    units: dict[str, str]
+    x0: np.ndarray
+    z0: np.ndarray
+    p0: np.ndarray
+    d0: np.ndarray
+    x_nom: np.ndarray
+    z_nom: np.ndarray
+    descriptions: dict[str, str] = field(default_factory=dict)
+    torn: list[list[str]] = field(default_factory=list)
+
+    @property
+    def is_ode(self) -> bool:
+        return len(self.z) == 0
+
+    def summary(self) -> dict[str, int]:
+        return {"states": len(self.x), "algebraics": len(self.z), "parameters": len(self.p),
+                "held inputs": len(self.d)}
+
+    def index_of(self, name: str, where: str = "x") -> int:
+        return getattr(self, where).index(name)
+
+
+def _solve_linear(res: ca.SX, syms: ca.SX) -> ca.SX | None:
+    A = ca.jacobian(res, syms)
+    if ca.depends_on(A, syms):
+        return None
+    b = ca.substitute(res, syms, ca.DM.zeros(syms.numel()))
+    if syms.numel() == 1:
+        return -b / A
+    return ca.solve(A, -b)
+
+
+def _tear(flat: FlatSystem, blk: Block) -> tuple[list[str], list[int], list[tuple[list[int],
+                                                                               list[str]]]]:
+    """Greedy tearing of a nonlinear block: returns (tearing vars, residual eqs, ordered
+    sub-blocks solved explicitly given the tearing vars)."""
+    V = flat.vars
+    eqs, vs = list(blk.eqs), list(blk.vars)
+    match = dict(zip(eqs, vs))  # equation -> variable (from the global matching)
+    inc = {i: {s.name() for s in ca.symvar(flat.eqs[i].res)} & set(vs) for i in eqs}
+    tear: list[str] = []
+    while True:
+        rest = [i for i in eqs if match[i] not in tear]
+        solved = {match[i]: i for i in rest}
+        g = nx.DiGraph()
+        g.add_nodes_from(rest)
+        for i in rest:
+            for v in inc[i]:
+                if v in solved and solved[v] != i:
+                    g.add_edge(solved[v], i)
+        cond = nx.condensation(g)
+        order = list(nx.topological_sort(cond))
+        bad = None
+        seq = []
+        for c in order:
+            mem = sorted(cond.nodes[c]["members"])
+            if len(mem) > 1:
+                bad = mem
+                break
+            i = mem[0]
+            s = V[match[i]].sym
+            if ca.depends_on(ca.jacobian(flat.eqs[i].res, s), s):
+                bad = mem
+                break
+            seq.append(([i], [match[i]]))
+        if bad is None:
+            resid = [i for i in eqs if match[i] in tear]
+            return tear, resid, seq
+        # tear the variable of the bad part that appears in most of its equations
+        counts = {}
+        for i in bad:
+            for v in inc[i]:
+                if v not in tear and any(match[j] == v for j in bad):
+                    counts[v] = counts.get(v, 0) + 1
+        if not counts:
+            counts = {match[i]: 1 for i in bad}
+        tear.append(max(sorted(counts), key=lambda v: counts[v]))
+
+
+def solve_blocks(flat: FlatSystem, blocks: list[Block]) -> DAE:
+    """Step 7: explicit solutions of the sorted blocks, tearing of nonlinear ones."""
+    V = flat.vars
+    states = states_of(flat)
+    solved_syms: list[ca.SX] = []
+    solved_defs: list[ca.SX] = []
+    z: list[str] = []
+    alg: list[ca.SX] = []
+    torn: list[list[str]] = []
+
+    def push(names: list[str], sol: ca.SX) -> None:
+        for k, n in enumerate(names):
+            solved_syms.append(V[n].sym)
+            solved_defs.append(sol[k])
+
+    for blk in blocks:
+        res = ca.vertcat(*[flat.eqs[i].res for i in blk.eqs])
+        syms = ca.vertcat(*[V[n].sym for n in blk.vars])
+        sol = _solve_linear(res, syms) if len(blk.vars) <= 16 else None
+        if sol is not None:
+            push(blk.vars, sol)
+            continue
+        tear, resid, seq = _tear(flat, blk)
+        torn.append(tear)
+        z += tear
+        for eqs_, vs in seq:
+            r = ca.vertcat(*[flat.eqs[i].res for i in eqs_])
+            s = ca.vertcat(*[V[n].sym for n in vs])
+            sl = _solve_linear(r, s)
+            assert sl is not None
+            push(vs, sl)
+        alg += [flat.eqs[i].res for i in resid]
+
+    names = [n for n in V if V[n].kind not in ("param",)]
+    exprs = []
+    for n in names:
+        if n in flat.aliases:
+            s, r = flat.aliases[n]
+            exprs.append(s * V[r].sym)
+        else:
+            exprs.append(V[n].sym)
+    ode_list = [V[flat.der_of[x]].sym for x in states]
+    ex = [ca.vertcat(*ode_list) if ode_list else ca.SX(0, 1),
+          ca.vertcat(*alg) if alg else ca.SX(0, 1),
+          ca.vertcat(*exprs)]
+    if solved_syms:
+        _, ex = ca.substitute_inplace(solved_syms, solved_defs, ex, False)
+    ode, alg_e, out = ex
+    p_names = [n for n, v in V.items() if v.kind == "param"]
+    d_names = [n for n, v in V.items() if v.kind in ("discrete", "table")]
+    xs = ca.vertcat(*[V[n].sym for n in states]) if states else ca.SX(0, 1)
+    zs = ca.vertcat(*[V[n].sym for n in z]) if z else ca.SX(0, 1)
+    ps = ca.vertcat(*[V[n].sym for n in p_names]) if p_names else ca.SX(0, 1)
+    ds = ca.vertcat(*[V[n].sym for n in d_names]) if d_names else ca.SX(0, 1)
+    free = set(s.name() for s in ca.symvar(ca.vertcat(ode, alg_e, out)))
+    known = {flat.time.name()} | set(states) | set(z) | set(p_names) | set(d_names)
+    left = sorted(free - known)
+    if left:
+        raise CompileError("internal: unresolved symbols after solving: " + ", ".join(left[:5]))
+    units = {n: V[n].unit for n in V}
+    dae = DAE(
+        t=flat.time, x=states, z=z, p=p_names, d=d_names, xs=xs, zs=zs, ps=ps, ds=ds,
+        ode=ode, alg=alg_e, names=names, exprs=out, units=units,
+        x0=np.array([V[n].start for n in states], dtype=float),
+        z0=np.array([V[n].start for n in z], dtype=float),
+        p0=np.array([V[n].value for n in p_names], dtype=float),
+        d0=np.array([V[n].value or 0.0 for n in d_names], dtype=float),
+        x_nom=np.array([_nom(V[n]) for n in states], dtype=float),
+        z_nom=np.array([_nom(V[n]) for n in z], dtype=float),
+        descriptions={n: V[n].description for n in V},
+        torn=torn,
+    )
+    flat.steps.append("solve_blocks")
+    return dae
+
+
+def _nom(v) -> float:  # type: ignore[no-untyped-def]
+    n = abs(v.nominal) if v.nominal else 0.0
+    if n == 0.0:
+        n = abs(v.start) if v.start else 1.0
+    return float(n)
+
+
+# ----------------------------------------------------------------------- functions
+
+
+@dataclass
+class SegmentFunctions:
+    """The scaled segment DAE, its output function and how to map values into them."""
+
+    f: ca.Function          # (t=s, x, z, p=[p; d; extra], u) -> (ode, alg, quad, zero)
+    out: ca.Function        # (x, z, p, d, t) -> selected outputs
+    domain: str             # "time" | "crank"
+    n_x: int
+    n_extra: int
+    key: str
+    compiled: bool = False
+
+
+def segment_functions(dae: DAE, out_names: list[str], domain: str = "time",
+                      crank: str | None = None) -> tuple[ca.Function, ca.Function, str]:
+    """Build the integrator's DAE function for one segment, in scaled variables.
+
+    Time domain: s in [0, 1], t = t0 + s*T, dx/ds = T f.  Crank domain: the independent
+    variable is the crank angle; time is an extra state, dx/ds = D f/omega, dt/ds = D/omega,
+    where omega is the derivative of the crank angle state and D the segment's angle span.
+    States and algebraics are scaled by their nominal values."""
+    s = ca.SX.sym("s")
+    xn = ca.SX.sym("xn", len(dae.x))
+    zn = ca.SX.sym("zn", len(dae.z))
+    p = ca.SX.sym("p", dae.ps.numel())
+    d = ca.SX.sym("d", dae.ds.numel())
+    x = xn * dae.x_nom
+    zz = zn * dae.z_nom
+    if domain == "time":
+        t0, T = ca.SX.sym("t0"), ca.SX.sym("T")
+        t = t0 + s * T
+        subs_in = [dae.xs, dae.zs, dae.ps, dae.ds, dae.t]
+        ode, alg = ca.substitute([dae.ode, dae.alg], subs_in, [x, zz, p, d, t])
+        f_ode = T * ode / dae.x_nom
+        extra = ca.vertcat(t0, T)
+        xin = xn
+    else:
+        if crank not in dae.x:
+            raise CompileError(f"the crank angle variable '{crank}' is not a state of the "
+                               "model", hint="name an Inertia's phi, e.g. crank.phi")
+        k = dae.x.index(crank)
+        tn = ca.SX.sym("t_state")
+        D, T = ca.SX.sym("D"), ca.SX.sym("Tunused")
+        subs_in = [dae.xs, dae.zs, dae.ps, dae.ds, dae.t]
+        ode, alg = ca.substitute([dae.ode, dae.alg], subs_in, [x, zz, p, d, tn])
+        omega = ode[k]
+        f_ode = ca.vertcat(D * ode / omega / dae.x_nom, D / omega)
+        extra = ca.vertcat(D, T)
+        xin = ca.vertcat(xn, tn)
+    pin = ca.vertcat(p, d, extra)
+    f = ca.Function("cdasys_dae", [s, xin, zn, pin, ca.SX(0, 1)],
+                    [f_ode, alg, ca.SX(0, 1), ca.SX(0, 1)], ca.dyn_in(), ca.dyn_out())
+    idx = [dae.names.index(n) for n in out_names]
+    outs = dae.exprs[idx] if idx else ca.SX(0, 1)
+    tt = ca.SX.sym("t")
+    outs = ca.substitute([outs], subs_in, [x, zz, p, d, tt])[0]
+    out = ca.Function("cdasys_out", [xn, zn, p, d, tt], [outs])
+    key = hashlib.sha256((f.serialize() + out.serialize() + ca.__version__ + domain
+                          ).encode()).hexdigest()[:24]
+    return f, out, key
+
+
+def cache_dir() -> Path:
+    root = os.environ.get("CDASYS_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "cdasys")
+    p = Path(root)
+    p.mkdir(parents=True, exist_ok=True)
+    return p
+
+
+def compile_functions(f: ca.Function, out: ca.Function, key: str,
+                      flags: tuple[str, ...] = ("-O2",)) -> tuple[ca.Function, ca.Function, bool]:
+    """Generate C code for the DAE function (with its Jacobian) and the output function,
+    compile it with the system C compiler and load it. The library is cached under the
+    model's hash: a second run loads it in milliseconds. Returns (f, out, was_cached)."""
+    lib = cache_dir() / f"{key}.so"
+    cached = lib.exists()
+    if not cached:
+        with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
+            cwd = os.getcwd()
+            os.chdir(tmp)
+            try:
+                cg = ca.CodeGenerator("model.c", {"with_header": False})
+                cg.add(f)
+                cg.add(f.jacobian())
+                cg.add(out)
+                cg.generate()
+                cc = os.environ.get("CC", "gcc")
+                tmp_lib = Path(tmp) / "model.so"
+                subprocess.run([cc, *flags, "-shared", "-fPIC", "model.c", "-o", str(tmp_lib),
+                                "-lm"], check=True, capture_output=True)
+                os.replace(tmp_lib, lib)
+            except (OSError, subprocess.CalledProcessError) as exc:
+                raise CompileError(f"the C compiler failed: {exc}",
+                                   hint="install gcc, or run without --compiled") from exc
+            finally:
+                os.chdir(cwd)
+    fe = ca.external(f.name(), str(lib))
+    oe = ca.external(out.name(), str(lib))
+    return fe, oe, cached

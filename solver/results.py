@@ -1,0 +1,157 @@
+"""Simulation results: signals by name, on a time grid and on a crank-angle grid, and the
+run folder (timeseries.csv, timeseries.mat, summary.json, plots)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cdasys.components import units as U
+
+
+@dataclass
+class Result:
+    time: np.ndarray
+    signals: dict[str, np.ndarray]
+    units: dict[str, str]
+    angle: np.ndarray | None = None
+    descriptions: dict[str, str] = field(default_factory=dict)
+    summary: dict[str, Any] = field(default_factory=dict)
+    failed: str | None = None
+
+    # -- access ---------------------------------------------------------------------
+    def __getitem__(self, name: str) -> np.ndarray:
+        try:
+            return self.signals[name]
+        except KeyError:
+            import difflib
+            close = difflib.get_close_matches(name, list(self.signals), n=3)
+            hint = f"; did you mean {', '.join(close)}?" if close else ""
+            raise KeyError(f"no signal '{name}' in the results{hint}") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.signals
+
+    def names(self) -> list[str]:
+        return list(self.signals)
+
+    def unit(self, name: str) -> str:
+        return self.units.get(name, "1")
+
+    def get(self, name: str, unit: str | None = None) -> np.ndarray:
+        """A signal, converted to `unit` if given (values are held in SI)."""
+        v = self[name]
+        if unit is None:
+            return v
+        if not U.same_dimension(self.unit(name), unit):
+            raise ValueError(f"{name} is in {self.unit(name)}, not convertible to {unit}")
+        return U.from_si(v, unit)
+
+    @property
+    def crank_angle_deg(self) -> np.ndarray | None:
+        return None if self.angle is None else np.degrees(self.angle)
+
+    def on_time_grid(self, dt: float) -> Result:
+        """The results interpolated on a uniform time grid of spacing dt [s]."""
+        t = np.arange(self.time[0], self.time[-1] + 0.5 * dt, dt)
+        return self._resample(self.time, t, "time")
+
+    def on_angle_grid(self, dtheta: float) -> Result:
+        """The results interpolated on a uniform crank-angle grid of spacing dtheta [rad]."""
+        if self.angle is None:
+            raise ValueError("these results have no crank angle (set experiment.crank)")
+        a = np.arange(self.angle[0], self.angle[-1] + 0.5 * dtheta, dtheta)
+        return self._resample(self.angle, a, "angle")
+
+    def _resample(self, base: np.ndarray, new: np.ndarray, kind: str) -> Result:
+        keep = np.concatenate([[True], np.diff(base) > 0])
+        b = base[keep]
+        sig = {k: np.interp(new, b, v[keep]) for k, v in self.signals.items()}
+        t = new if kind == "time" else np.interp(new, b, self.time[keep])
+        ang = new if kind == "angle" else (None if self.angle is None else
+                                           np.interp(new, b, self.angle[keep]))
+        return Result(t, sig, dict(self.units), ang, dict(self.descriptions),
+                      dict(self.summary), self.failed)
+
+    # -- writing --------------------------------------------------------------------
+    def write_csv(self, path: Path, names: list[str] | None = None) -> None:
+        names = names or self.names()
+        cols = [("time", "s", self.time)]
+        if self.angle is not None:
+            cols.append(("crank angle", "deg", np.degrees(self.angle)))
+        cols += [(n, self.unit(n), self.signals[n]) for n in names]
+        with open(path, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow([f"{n} [{U.pretty(u)}]" for n, u, _ in cols])
+            data = np.column_stack([c[2] for c in cols])
+            for row in data:
+                w.writerow([f"{v:.10g}" for v in row])
+
+    def write_mat(self, path: Path, names: list[str] | None = None) -> None:
+        from scipy.io import savemat
+        names = names or self.names()
+        d: dict[str, Any] = {"time": self.time}
+        units = {"time": "s"}
+        if self.angle is not None:
+            d["crank_angle_deg"] = np.degrees(self.angle)
+            units["crank_angle_deg"] = "deg"
+        for n in names:
+            key = mat_name(n)
+            d[key] = self.signals[n]
+            units[key] = self.unit(n)
+        d["units"] = {k: v for k, v in units.items()}
+        d["names"] = np.array([[n] for n in ["time"] + names], dtype=object)
+        savemat(path, d, long_field_names=True, do_compression=True)
+
+    def write_summary(self, path: Path) -> None:
+        doc = dict(self.summary)
+        if self.failed:
+            doc["failed"] = self.failed
+        with open(path, "w") as fh:
+            json.dump(_jsonable(doc), fh, indent=2)
+            fh.write("\n")
+
+    def save(self, folder: str | Path, names: list[str] | None = None) -> Path:
+        out = Path(folder)
+        out.mkdir(parents=True, exist_ok=True)
+        self.write_csv(out / "timeseries.csv", names)
+        self.write_mat(out / "timeseries.mat", names)
+        self.write_summary(out / "summary.json")
+        return out
+
+
+def mat_name(name: str) -> str:
+    """A MATLAB-safe field name for a signal name (dots and brackets -> underscores)."""
+    s = re.sub(r"[^0-9A-Za-z_]", "_", name)
+    s = re.sub(r"_+", "_", s).strip("_")
+    if not s or not s[0].isalpha():
+        s = "v_" + s
+    return s[:63]
+
+
+def quantity(value: float, unit: str) -> dict[str, Any]:
+    """A figure of summary.json: value in `unit` (converted from SI), with its unit."""
+    v = float(U.from_si(value, unit))
+    return {"value": v if math.isfinite(v) else None, "unit": unit}
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return [_jsonable(v) for v in x.tolist()]
+    if isinstance(x, (np.floating, float)):
+        f = float(x)
+        return f if math.isfinite(f) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
