@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import inspect
 import linecache
+import re
 import sys
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Iterable
@@ -177,6 +178,10 @@ class Declaration:
         if inst is None:
             return self
         return inst._lookup(self.name)
+
+    def __set__(self, inst: Any, value: Any) -> None:
+        raise AttributeError(f"{type(inst).__name__}.{self.name} is a declaration; set "
+                             "parameter values through the netlist or the constructor")
 
 
 class Parameter(Declaration):
@@ -348,6 +353,12 @@ class PortView:
 
 
 REGISTRY: dict[str, type[Component]] = {}
+#: names a component may not declare (attributes and methods of the machinery)
+RESERVED = {"name", "param", "start", "state", "now", "port_sizes", "declarations",
+            "abstract", "domain", "equations", "evaluate", "update", "reset",
+            "param_decls", "var_decls", "port_decls", "start_values", "time_events",
+            "check_parameters", "initial_outputs", "param_unit", "unit_of", "expand_unit",
+            "port_size", "is_port_array", "clock_domain"}
 
 
 class Component:
@@ -365,6 +376,10 @@ class Component:
             for k, v in vars(base).items():
                 if isinstance(v, Declaration):
                     decls[k] = v
+        for k in decls:
+            if k in RESERVED or k.startswith("_"):
+                raise ComponentError(f"{cls.__name__}.{k}: '{k}' is reserved for the "
+                                     "component machinery; choose another name")
         cls.declarations = decls
         if not vars(cls).get("abstract", False):
             if cls.__name__ in REGISTRY and REGISTRY[cls.__name__] is not cls:
@@ -380,15 +395,15 @@ class Component:
 
     # -- declarations by type ---------------------------------------------------------
     @classmethod
-    def parameters(cls) -> dict[str, Parameter]:
+    def param_decls(cls) -> dict[str, Parameter]:
         return {k: v for k, v in cls.declarations.items() if isinstance(v, Parameter)}
 
     @classmethod
-    def variables(cls) -> dict[str, Variable]:
+    def var_decls(cls) -> dict[str, Variable]:
         return {k: v for k, v in cls.declarations.items() if isinstance(v, Variable)}
 
     @classmethod
-    def ports(cls) -> dict[str, Declaration]:
+    def port_decls(cls) -> dict[str, Declaration]:
         return {k: v for k, v in cls.declarations.items()
                 if isinstance(v, (Port, RealInput, RealOutput))}
 
@@ -398,18 +413,18 @@ class Component:
         """`params` and `start` hold SI magnitudes (floats, arrays) or, for structural
         parameters, Python values. Missing parameters take their defaults."""
         self.name = name
-        self.p: dict[str, Any] = {}
+        self.param: dict[str, Any] = {}
         self.start: dict[str, Any] = dict(start or {})
         self._b: dict[str, Any] | None = None
         params = dict(params or {})
-        for k, decl in self.parameters().items():
+        for k, decl in self.param_decls().items():
             if k in params:
-                self.p[k] = params.pop(k)
+                self.param[k] = params.pop(k)
             elif not decl.required:
                 d = decl.default
                 if decl.kind in ("real", "array") and d is not None and not isinstance(d, str):
                     d = U.to_si(d, self.param_unit(k))
-                self.p[k] = d
+                self.param[k] = d
         if params:
             raise ComponentError(f"unknown parameter(s) {sorted(params)}", where=name)
         self.port_sizes: dict[str, int] = {}
@@ -417,28 +432,28 @@ class Component:
     def _lookup(self, name: str) -> Any:
         if self._b is not None:
             return self._b[name]
-        if name in self.p:
-            return self.p[name]
+        if name in self.param:
+            return self.param[name]
         raise AttributeError(f"{type(self).__name__}.{name} has no value outside equations()")
 
     def param_unit(self, name: str) -> str:
-        u = self.parameters()[name].unit
-        if u.startswith("@"):
-            return self.p.get(u[1:]) or "1"
-        return u
+        return self.expand_unit(self.param_decls()[name].unit)
 
     def unit_of(self, decl: Declaration) -> str:
-        u = getattr(decl, "unit", "1")
-        if isinstance(u, str) and u.startswith("@"):
-            return self.p.get(u[1:]) or "1"
-        return u
+        return self.expand_unit(getattr(decl, "unit", "1"))
+
+    def expand_unit(self, u: str) -> str:
+        """Replace each `@name` in a unit by the value of the string parameter `name`."""
+        if "@" not in u:
+            return u
+        return re.sub(r"@(\w+)", lambda m: f"({self.param.get(m.group(1)) or '1'})", u)
 
     def port_size(self, name: str) -> int:
         """Number of instances of port `name` (1 for a scalar port)."""
         decl = self.declarations[name]
         size = getattr(decl, "size", None)
         if isinstance(decl, Port) and isinstance(size, str):
-            return int(self.p[size])
+            return int(self.param[size])
         if isinstance(decl, Port) and isinstance(size, int):
             return size
         return 1
@@ -451,6 +466,11 @@ class Component:
         """Start values (SI) computed from parameters; override where a start depends on
         parameters (e.g. a volume's mass from p0, T0). YAML `start:` takes precedence."""
         return {}
+
+    def time_events(self) -> list[float]:
+        """Times [s] at which the component's equations jump (a step's start time): the
+        simulator ends a segment there, so the integrator does not step across a jump."""
+        return []
 
     def check_parameters(self) -> None:
         """Extra checks of parameter values; raise ComponentError with a hint."""
@@ -504,9 +524,16 @@ class SampledBlock(Component):
     period_unit = Parameter(kind="str", default="s",
                             description="unit of the period: a time or an angle unit")
     offset = Parameter("@period_unit", default=0.0, description="first sample instant")
+    resolution = Parameter("@period_unit", default=None,
+                           description="spacing of the buffers of inputs (default: the "
+                                       "output grid)")
 
     def equations(self) -> Iterable[Equation]:
         return []
+
+    def reset(self) -> None:
+        """Forget the controller's memory (called by the simulator before a run)."""
+        self.state: dict[str, Any] = {}
 
     def initial_outputs(self) -> dict[str, Any]:
         """Output values before the first sample (SI); default: zeros."""
@@ -519,7 +546,7 @@ class SampledBlock(Component):
     @property
     def clock_domain(self) -> str:
         """'crank' for a period in an angle unit, 'time' for a period in a time unit."""
-        return "crank" if U.is_angle(self.p["period_unit"]) else "time"
+        return "crank" if U.is_angle(self.param["period_unit"]) else "time"
 
 
 class TableOutput(Declaration):
@@ -549,7 +576,7 @@ class TableInput(Declaration):
 
 def table_size(comp: Component, decl: Declaration) -> int:
     s = getattr(decl, "size", 1)
-    return int(comp.p[s]) if isinstance(s, str) else int(s)
+    return int(comp.param[s]) if isinstance(s, str) else int(s)
 
 
 def is_symbolic(x: Any) -> bool:

@@ -61,10 +61,29 @@ def same_dimension(a: str, b: str) -> bool:
     return dimensionality(a) == dimensionality(b)
 
 
+def _balanced(t: str) -> bool:
+    depth = 0
+    for ch in t:
+        depth += (ch == "(") - (ch == ")")
+        if depth < 0:
+            return False
+    return depth == 0
+
+
+@lru_cache(maxsize=None)
 def pretty(text: str) -> str:
     """A short, readable form of a unit for messages and column headers."""
-    text = (text or "1").strip()
-    return "1" if text in ("", "1", "-") else text
+    t = (text or "1").strip()
+    if t in ("", "1", "-"):
+        return "1"
+    while t.startswith("(") and t.endswith(")") and _balanced(t[1:-1]):
+        t = t[1:-1].strip()
+    if "(" in t:
+        try:
+            t = format(unit(t), "~C").replace("**", "^")
+        except UnitError:
+            pass
+    return t or "1"
 
 
 def parse_quantity(value: Any) -> tuple[Any, str]:

@@ -88,19 +88,19 @@ def check_units(comp: Component) -> None:
     """Evaluate a component's equations on pint quantities; every equation must have one
     dimension on both sides. Raises EquationDimensionError naming the equation."""
     values: dict[str, Any] = {}
-    for k, d in comp.parameters().items():
-        v = comp.p.get(k)
+    for k, d in comp.param_decls().items():
+        v = comp.param.get(k)
         if d.kind in ("real", "array") and v is not None and not isinstance(v, str):
             values[k] = _si_quantity(v, comp.param_unit(k))
         else:
             values[k] = v
-    for k, d in comp.variables().items():
+    for k, d in comp.var_decls().items():
         s = comp.start.get(k)
         if s is None:
             s = d.nominal if d.nominal is not None else 1.0
         mag = np.full(d.size, float(np.ravel(s)[0]) or 1.0) if d.size > 1 else (float(s) or 1.0)
         values[k] = U.Q_(mag, U.base_unit(d.unit))
-    for k, d in comp.ports().items():
+    for k, d in comp.port_decls().items():
         if isinstance(d, Port):
             views = []
             for _ in range(comp.port_size(k)):
@@ -220,8 +220,8 @@ def _instantiate_one(flat: FlatSystem, path: str, comp: Component) -> None:
     is_block = isinstance(comp, SampledBlock)
     values: dict[str, Any] = {}
     comp._starts = comp.start_values()  # type: ignore[attr-defined]
-    for k, d in comp.parameters().items():
-        v = comp.p.get(k)
+    for k, d in comp.param_decls().items():
+        v = comp.param.get(k)
         if d.kind in ("real", "array") and not d.structural and v is not None \
                 and not isinstance(v, str):
             arr = np.asarray(v, dtype=float)
@@ -234,7 +234,7 @@ def _instantiate_one(flat: FlatSystem, path: str, comp: Component) -> None:
             values[k] = v
     owed = 0
     owed_names: list[str] = []
-    for k, d in comp.variables().items():
+    for k, d in comp.var_decls().items():
         sym, names = _syms(f"{path}.{k}", d.size)
         start = _start_of(comp, k, d)
         nominal = d.nominal if d.nominal is not None else None
@@ -245,7 +245,7 @@ def _instantiate_one(flat: FlatSystem, path: str, comp: Component) -> None:
         values[k] = sym
         owed += d.size
         owed_names += names
-    for k, d in comp.ports().items():
+    for k, d in comp.port_decls().items():
         n_inst = comp.port_size(k)
         if isinstance(d, Port):
             views = []

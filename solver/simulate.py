@@ -118,7 +118,7 @@ class Simulator:
             (n, b) for n, b in compiled.flat.blocks.items()]  # type: ignore[attr-defined]
         wanted = select_outputs(dae.names, exp.outputs)
         for _, b in self.blocks:
-            for k in b.ports():
+            for k in b.port_decls():
                 n = f"{b.name}.{k}"
                 for cand in (n, f"{n}[1]"):
                     if cand in dae.names:
@@ -200,8 +200,8 @@ class Simulator:
                     f"experiment runs in the {exp.domain} domain"
                     + (": set experiment.domain: crank and experiment.crank" if not crank
                        else ": give its period in crank degrees"))
-            per, off = float(b.p["period"]), float(b.p.get("offset") or 0.0)
-            res_b = b.p.get("resolution")
+            per, off = float(b.param["period"]), float(b.param.get("offset") or 0.0)
+            res_b = b.param.get("resolution")
             if res_b:
                 step_out = min(step_out, float(res_b))
             kk = math.ceil((s0 - off) / per - 1e-9)
@@ -214,6 +214,8 @@ class Simulator:
         state = {"x": x, "z": z, "d": d}
         last_sample = {bi: 0 for bi in range(len(self.blocks))}
         prog = Progress(s_end - s0, "simulating", exp.progress)
+        for _, blk in self.blocks:
+            blk.reset()
 
         def outputs_at(xs: np.ndarray, zs: np.ndarray, ts: np.ndarray, dd: np.ndarray
                        ) -> np.ndarray:
@@ -360,7 +362,7 @@ class Simulator:
             buffers["t"] = Tm
             if crank:
                 buffers["angle"] = S
-            for k, decl in blk.ports().items():
+            for k, decl in blk.port_decls().items():
                 if decl.kind != "real input":
                     continue
                 pn = f"{name}.{k}"

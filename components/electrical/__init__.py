@@ -1,1 +1,1 @@
-"""placeholder"""
+"""Electrical domain (Modelica.Electrical.Analog)."""

@@ -1,1 +1,12 @@
-"""placeholder"""
+"""Fluid (engine gas) domain: media, volumes, restrictions and boundary conditions.
+
+Ports carry pressure, mass flow, and as stream quantities specific enthalpy and the
+(fuel, burned gas) mass fractions (Modelica.Fluid conventions)."""
+
+from .media import ConstantMedium, Medium, medium
+from .sources import Ambient, PressureSource
+from .valves import Orifice, PartialRestriction
+from .vessels import Volume
+
+__all__ = ["Ambient", "PressureSource", "Volume", "Orifice", "PartialRestriction", "Medium",
+           "ConstantMedium", "medium"]

@@ -1,1 +1,1 @@
-"""placeholder"""
+"""Thermal domain (Modelica.Thermal.HeatTransfer)."""

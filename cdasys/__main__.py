@@ -1,0 +1,5 @@
+import sys
+
+from cdasys.cli import main
+
+sys.exit(main())

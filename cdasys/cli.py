@@ -1,0 +1,226 @@
+"""The `cdasys` command.
+
+    cdasys run FILE [--out DIR] [--set NAME=VALUE ...] [--compiled]
+    cdasys check FILE [--set ...] [--verbose]
+    cdasys components [NAME]
+    cdasys graph FILE [--out FILE.png]
+
+Bad input gives one line (file:line: what is wrong (how to fix it)) and exit code 2; a
+failed simulation gives exit code 1 after writing what was computed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+EPILOG = """examples:
+  cdasys run models/examples/two_inertias.yaml
+  cdasys run models/examples/two_inertias.yaml --set J2.J="0.5 kg*m^2" --out runs/stiff
+  cdasys run models/cda.yaml --set experiment.cycles=20
+  cdasys check models/examples/orifice_discharge.yaml --verbose
+  cdasys components Inertia
+  cdasys graph models/examples/gear_train.yaml
+
+Values carry units, as in netlists: --set cyl1.bore="72 mm". Run folders are never
+overwritten. Netlist format: docs/netlist.md."""
+
+
+class CliError(Exception):
+    pass
+
+
+def _parse_sets(items: list[str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for it in items or []:
+        if "=" not in it:
+            raise CliError(f"--set {it}: write NAME=VALUE, e.g. --set J1.J=\"0.2 kg*m^2\"")
+        k, v = it.split("=", 1)
+        k, v = k.strip(), v.strip()
+        if not k:
+            raise CliError(f"--set {it}: the name is empty")
+        import yaml
+        try:
+            val = yaml.safe_load(v) if v else None
+        except yaml.YAMLError:
+            val = v
+        out[k] = val if not isinstance(val, (dict, list)) or k.endswith("outputs") else v
+    return out
+
+
+def _load(args: argparse.Namespace) -> Any:
+    from cdasys.systems.model import load
+    return load(args.file, _parse_sets(getattr(args, "set", None) or []))
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from cdasys.systems.run import new_run_dir, run_model
+    model = _load(args)
+    settings: dict[str, Any] = {}
+    if args.compiled:
+        settings["compiled"] = True
+    if args.no_progress:
+        settings["progress"] = False
+    out = Path(args.out) if args.out else new_run_dir(Path("runs") / Path(args.file).stem)
+    print(f"cdasys: {args.file} -> {out}/")
+    t0 = time.perf_counter()
+    res = run_model(model, out, **settings)
+    wall = time.perf_counter() - t0
+    s = res.summary
+    c = s.get("counts", {})
+    rtf = s.get("real-time factor", {}).get("value")
+    print(f"  {c.get('components')} components, {c.get('equations')} equations, "
+          f"{c.get('states')} states, {c.get('algebraics')} algebraics; solver {s.get('solver')}")
+    if rtf:
+        print(f"  simulated {s['simulated time']['value']:.4g} s in {wall:.3g} s "
+              f"(real-time factor {rtf:.3g})")
+    report = s.get("report_text")
+    if report:
+        print(report)
+    print(f"  wrote {out}/timeseries.csv, timeseries.mat, summary.json"
+          + (f", {len(s.get('plots', []))} plots" if s.get("plots") else ""))
+    return 0
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    model = _load(args)
+    comp = model.compile()
+    counts = comp.counts()
+    print(f"{args.file}: ok")
+    for k, v in counts.items():
+        print(f"  {k:16s} {v}")
+    if args.verbose:
+        print("compile steps:")
+        for name, t in comp.timings.items():
+            st = comp.stages.get(name, {})
+            extra = ", ".join(f"{k} {v}" for k, v in st.items())
+            print(f"  {name:18s} {1000 * t:8.1f} ms  {extra}")
+        print("states:", ", ".join(comp.dae.x))
+        if comp.dae.z:
+            print("algebraics:", ", ".join(comp.dae.z))
+    return 0
+
+
+def cmd_components(args: argparse.Namespace) -> int:
+    import inspect
+
+    from cdasys.components import load_all
+    from cdasys.components import units as U
+    from cdasys.components.base import Port, SampledBlock
+    reg = load_all()
+    if args.name:
+        if args.name not in reg:
+            from cdasys.systems.netlist import did_you_mean
+            raise CliError(f"no component type '{args.name}'"
+                           + (f" ({did_you_mean(args.name, set(reg))})"
+                              if did_you_mean(args.name, set(reg)) else ""))
+        names = [args.name]
+    else:
+        names = list(reg)
+    by_domain: dict[str, list[str]] = {}
+    for n in names:
+        by_domain.setdefault(reg[n].domain or "other", []).append(n)
+    for dom, ns in sorted(by_domain.items()):
+        print(f"[{dom}]")
+        for n in ns:
+            cls = reg[n]
+            doc = (inspect.getdoc(cls) or "").strip().splitlines()
+            kind = " (sampled block)" if issubclass(cls, SampledBlock) else ""
+            print(f"  {n}{kind}: {doc[0] if doc else ''}")
+            ports = []
+            for k, d in cls.port_decls().items():
+                kind_ = d.connector.kind if isinstance(d, Port) else d.kind
+                arr = "[]" if isinstance(d, Port) and d.size is not None else ""
+                ports.append(f"{k}{arr} ({kind_})")
+            if ports:
+                print(f"      ports: {', '.join(ports)}")
+            for k, d in cls.param_decls().items():
+                if d.kind in ("str", "int", "bool"):
+                    dv = "required" if d.required else f"default {d.default!r}"
+                    print(f"      {k} [{d.kind}] {dv}: {d.description}")
+                else:
+                    dv = "required" if d.required else f"default {d.default}"
+                    print(f"      {k} [{U.pretty(d.unit)}] {dv}: {d.description}")
+            if args.name:
+                print()
+                print("\n".join("      " + line for line in doc[1:]))
+    return 0
+
+
+def cmd_graph(args: argparse.Namespace) -> int:
+    from cdasys.systems.graphplot import draw_graph
+    model = _load(args)
+    out = Path(args.out) if args.out else Path(Path(args.file).stem + "_graph.png")
+    draw_graph(model, out)
+    print(f"wrote {out} ({model.graph.number_of_nodes()} components, "
+          f"{model.graph.number_of_edges()} connections)")
+    return 0
+
+
+def make_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="cdasys", formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Acausal, unit-checked models of cylinder-deactivation engines with a "
+                    "48V mild-hybrid starter-generator: netlists in YAML, compiled to CasADi.",
+        epilog=EPILOG)
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    r = sub.add_parser("run", help="simulate a netlist and write a run folder",
+                       description="Simulate FILE and write timeseries.csv, timeseries.mat, "
+                       "summary.json and plots into a new run folder.")
+    r.add_argument("file", help="netlist (YAML)")
+    r.add_argument("--out", help="run folder (default: runs/<name>, never overwritten)")
+    r.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="override a parameter or experiment setting, with units")
+    r.add_argument("--compiled", action="store_true",
+                   help="compile the right-hand side to C (cached by model hash)")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.set_defaults(fn=cmd_run)
+    c = sub.add_parser("check", help="validate a netlist and print its size, no simulation")
+    c.add_argument("file")
+    c.add_argument("--set", action="append", metavar="NAME=VALUE")
+    c.add_argument("--verbose", "-v", action="store_true", help="show each compile step")
+    c.set_defaults(fn=cmd_check)
+    k = sub.add_parser("components", help="list component types with ports and parameters")
+    k.add_argument("name", nargs="?", help="one type, with its documentation")
+    k.set_defaults(fn=cmd_components)
+    g = sub.add_parser("graph", help="draw the netlist graph (PNG)")
+    g.add_argument("file")
+    g.add_argument("--out", help="PNG file (default: <name>_graph.png)")
+    g.add_argument("--set", action="append", metavar="NAME=VALUE")
+    g.set_defaults(fn=cmd_graph)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    from cdasys.components.base import ComponentError
+    from cdasys.solver.flatten import CompileError
+    from cdasys.solver.simulate import SimulationError
+    from cdasys.systems.yamlio import NetlistError
+    parser = make_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "fn", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.fn(args) or 0)
+    except (NetlistError, CompileError, ComponentError, CliError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except SimulationError as exc:
+        out = getattr(exc, "out", None)
+        tail = f"; results up to the failure are in {out}/" if out else ""
+        print(f"error: {exc}{tail}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
