@@ -258,6 +258,10 @@ def segment_functions(dae: DAE, out_names: list[str], domain: str = "time",
         f_ode = ca.vertcat(D * ode / omega / dae.x_nom, D / omega)
         extra = ca.vertcat(D, T)
         xin = ca.vertcat(xn, tn)
+    if xin.numel() == 0:
+        # a purely algebraic model: integrate a dummy state that stays zero
+        xin = ca.SX.sym("no_state")
+        f_ode = ca.SX(0)
     pin = ca.vertcat(p, d, extra)
     f = ca.Function("cdasys_dae", [s, xin, zn, pin, ca.SX(0, 1)],
                     [f_ode, alg, ca.SX(0, 1), ca.SX(0, 1)], ca.dyn_in(), ca.dyn_out())

@@ -177,7 +177,7 @@ class Simulator:
         nx_ = len(dae.x)
         p = dae.p0.copy()
         d = dae.d0.copy()
-        x = (dae.x0 / dae.x_nom).copy()
+        x = (dae.x0 / dae.x_nom).copy() if nx_ else np.zeros(1)
         z = (dae.z0 / dae.z_nom).copy() if len(dae.z) else np.zeros(0)
         if crank:
             k = dae.x.index(exp.crank)  # type: ignore[arg-type]

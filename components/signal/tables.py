@@ -41,17 +41,13 @@ class LookupTable(Component):
 def bilinear(u1, u2, x1, x2, values):  # noqa: ANN001 - symbolic or pint
     """Bilinear interpolation on a rectangular grid, clamped at its edges. `values` is the
     flattened table, row-major (values[i*len(x2) + j] at x1[i], x2[j])."""
-    x1 = np.asarray(x1, dtype=float)
-    x2 = np.asarray(x2, dtype=float)
+    x1 = np.asarray(getattr(x1, "magnitude", x1), dtype=float)
+    x2 = np.asarray(getattr(x2, "magnitude", x2), dtype=float)
     n2 = x2.size
     # interpolate along x2 for every row, then along x1
     rows = []
     for i in range(x1.size):
-        if fn.is_symbolic(values):
-            row = values[i * n2:(i + 1) * n2]
-        else:
-            row = values[i * n2:(i + 1) * n2]
-        rows.append(fn.interp(u2, x2, row))
+        rows.append(fn.interp(u2, x2, values[i * n2:(i + 1) * n2]))
     col = fn.vertcat(*rows)
     return fn.interp(u1, x1, col)
 

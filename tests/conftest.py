@@ -1,0 +1,52 @@
+"""Shared helpers for the tests: run the cdasys command as a user would."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+MODELS = ROOT / "models"
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path_factory, monkeypatch):
+    """Each test session compiles into its own cache folder."""
+    monkeypatch.setenv("CDASYS_CACHE", str(tmp_path_factory.getbasetemp() / "cache"))
+
+
+def run_cli(*args: str, cwd: Path | None = None, timeout: float = 600) -> subprocess.CompletedProcess:
+    """Run `python -m cdasys ARGS` in a fresh process and capture its output."""
+    env = dict(os.environ)
+    env.setdefault("MPLBACKEND", "Agg")
+    return subprocess.run([sys.executable, "-m", "cdasys", *args], cwd=cwd or ROOT,
+                          capture_output=True, text=True, timeout=timeout, env=env)
+
+
+def write(tmp_path: Path, name: str, text: str) -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+@pytest.fixture
+def cli():
+    """The cdasys command in a subprocess: cli("run", "file.yaml") -> CompletedProcess."""
+    return run_cli
+
+
+@pytest.fixture
+def netlist(tmp_path):
+    """Write a netlist file into the test's folder: netlist("x.yaml", text) -> Path."""
+    def _w(name: str, text: str) -> Path:
+        return write(tmp_path, name, text)
+    return _w
+
+
+@pytest.fixture
+def models() -> Path:
+    return MODELS

@@ -1,0 +1,114 @@
+"""Fluid domain: orifice flow against the isentropic nozzle relations, tank blowdown
+against its closed-form solution, and conservation of mass and energy."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import cdasys
+from cdasys.testing import Bench
+
+CP, R = 1004.5, 287.05
+GAMMA = CP / (CP - R)
+
+
+def heywood_mass_flow(CdA, p0, T0, pT, gamma=GAMMA, Rg=R):
+    """Heywood (1988) Eqs. C.8 and C.9: compressible flow through a restriction."""
+    pr = pT / p0
+    crit = (2 / (gamma + 1)) ** (gamma / (gamma - 1))
+    if pr <= crit:
+        return CdA * p0 / math.sqrt(Rg * T0) * math.sqrt(gamma) * (
+            2 / (gamma + 1)) ** ((gamma + 1) / (2 * (gamma - 1)))
+    return CdA * p0 / math.sqrt(Rg * T0) * pr ** (1 / gamma) * math.sqrt(
+        2 * gamma / (gamma - 1) * (1 - pr ** ((gamma - 1) / gamma)))
+
+
+@pytest.mark.parametrize("pa, pb", [(3.0e5, 1.0e5), (1.2e5, 1.0e5), (1.0e5, 4.0e5),
+                                    (1.0e5, 1.05e5), (10e5, 1e5)])
+def test_orifice_against_isentropic_nozzle(pa, pb):
+    b = Bench("Orifice", A="2 cm^2", Cd="0.8", medium="air_const")
+    b.attach("port_a", "Ambient", p=f"{pa} Pa", T="320 K", medium="air_const")
+    b.attach("port_b", "Ambient", p=f"{pb} Pa", T="280 K", medium="air_const")
+    r = b.simulate("1 ms")
+    m = r["dut.m_flow"][-1]
+    if pa > pb:
+        ref = heywood_mass_flow(0.8 * 2e-4, pa, 320.0, pb)
+    else:
+        ref = -heywood_mass_flow(0.8 * 2e-4, pb, 280.0, pa)
+    assert m == pytest.approx(ref, rel=1e-6)
+
+
+def test_orifice_smooth_through_zero_flow():
+    """The flow law is continuous and monotonic through zero pressure difference."""
+    flows = []
+    dps = np.linspace(-20.0, 20.0, 41)
+    for dp in dps:
+        b = Bench("Orifice", A="1 cm^2", medium="air_const")
+        b.attach("port_a", "Ambient", p=f"{1e5 + dp} Pa", T="300 K", medium="air_const")
+        b.attach("port_b", "Ambient", p="1e5 Pa", T="300 K", medium="air_const")
+        flows.append(b.simulate("1 ms")["dut.m_flow"][-1])
+    flows = np.array(flows)
+    assert np.all(np.diff(flows) > 0)
+    assert flows[20] == pytest.approx(0.0, abs=1e-12)
+    # far from zero the regularisation vanishes: within 0.3 % at 10 dp_small
+    ref = heywood_mass_flow(0.61e-4, 1e5 + 20.0, 300.0, 1e5)
+    assert flows[-1] == pytest.approx(ref, rel=3e-3)
+
+
+def test_blowdown_against_isentropic_solution(models):
+    m = cdasys.load(models / "examples/orifice_discharge.yaml")
+    r = m.simulate()
+    V, p0, T0, CdA, pa = 1e-3, 5e5, 300.0, 1e-6, 1e5
+    rho0 = p0 / (R * T0)
+    t, p = r.time, r["tank.p"]
+
+    # choked phase: closed form p/p0 = (1 + (g-1)/2 a t)^(-2g/(g-1))
+    psi_star = math.sqrt(GAMMA) * (2 / (GAMMA + 1)) ** ((GAMMA + 1) / (2 * (GAMMA - 1)))
+    a = CdA * psi_star * math.sqrt(R * T0) / V
+    p_closed = p0 * (1 + (GAMMA - 1) / 2 * a * t) ** (-2 * GAMMA / (GAMMA - 1))
+    choked = p_closed > pa / ((2 / (GAMMA + 1)) ** (GAMMA / (GAMMA - 1)))
+    assert choked.sum() > 50
+    assert np.max(np.abs(p[choked] / p_closed[choked] - 1)) < 5e-3
+
+    # whole blowdown: isentropic tank, Heywood's flow law, integrated by scipy
+    def rhs(_, y):
+        rho = y[0]
+        pt = p0 * (rho / rho0) ** GAMMA
+        Tt = T0 * (rho / rho0) ** (GAMMA - 1)
+        return [-heywood_mass_flow(CdA, pt, Tt, pa) / V if pt > pa else 0.0]
+
+    ref = solve_ivp(rhs, (0, t[-1]), [rho0], t_eval=t, rtol=1e-11, atol=1e-12,
+                    method="LSODA")
+    p_ref = p0 * (ref.y[0] / rho0) ** GAMMA
+    live = p_ref > pa + 2e3  # away from the very end of the flow
+    assert np.max(np.abs(p[live] / p_ref[live] - 1)) < 5e-3
+    # the tank temperature follows the isentrope
+    assert np.max(np.abs(r["tank.T"][live] / (T0 * (p[live] / p0) ** ((GAMMA - 1) / GAMMA))
+                         - 1)) < 1e-6
+
+
+def test_two_tanks_conserve_mass_and_energy(netlist):
+    f = netlist("tanks.yaml", """
+components:
+  a: {type: Volume, params: {V: 2 l, p_start: 4 bar, T_start: 400 K, medium: air_const}}
+  o: {type: Orifice, params: {A: 3 mm^2, medium: air_const}}
+  b: {type: Volume, params: {V: 1 l, p_start: 1 bar, T_start: 290 K, medium: air_const}}
+connections:
+  - [a.ports.1, o.port_a]
+  - [o.port_b, b.ports.1]
+experiment: {stop_time: 5 s, output_interval: 5 ms, rtol: 1e-10, atol: 1e-12}
+""")
+    r = cdasys.load(f).simulate()
+    M = r["a.m"] + r["b.m"]
+    cv = CP - R
+    U = cv * (r["a.m"] * r["a.T"] + r["b.m"] * r["b.T"])
+    assert np.max(np.abs(M / M[0] - 1)) < 1e-9
+    assert np.max(np.abs(U / U[0] - 1)) < 1e-8
+    # pressures equalise, at the final state of a single mixed volume
+    assert r["a.p"][-1] == pytest.approx(r["b.p"][-1], rel=1e-3)
+    p_mix = U[0] / cv * R / 3e-3
+    assert r["a.p"][-1] == pytest.approx(p_mix, rel=1e-3)
