@@ -169,7 +169,7 @@ def solve_blocks(flat: FlatSystem, blocks: list[Block]) -> DAE:
           ca.vertcat(*alg) if alg else ca.SX(0, 1),
           ca.vertcat(*exprs)]
     if solved_syms:
-        _, ex = ca.substitute_inplace(solved_syms, solved_defs, ex, False)
+        ex = _resolve(solved_syms, solved_defs, ex)
     ode, alg_e, out = ex
     p_names = [n for n, v in V.items() if v.kind == "param"]
     d_names = [n for n, v in V.items() if v.kind in ("discrete", "table")]
@@ -197,6 +197,27 @@ def solve_blocks(flat: FlatSystem, blocks: list[Block]) -> DAE:
     )
     flat.steps.append("solve_blocks")
     return dae
+
+
+def _resolve(syms: list[ca.SX], defs: list[ca.SX], ex: list[ca.SX]) -> list[ca.SX]:
+    """Substitute the solved variables (definitions in topological order) out of `ex`.
+
+    Each definition is resolved once, replacing only the solved symbols it refers to
+    directly by their already resolved expressions, so the expression graph is shared and
+    the work is linear in its size. (casadi 3.8.2's substitute_inplace drops the
+    arguments of call nodes such as parametric interpolants: not used here.)"""
+    resolved: dict[str, ca.SX] = {}
+    for s, d in zip(syms, defs):
+        deps = [v for v in ca.symvar(d) if v.name() in resolved]
+        if deps:
+            d = ca.substitute([d], deps, [resolved[v.name()] for v in deps])[0]
+        resolved[s.name()] = d
+    out = []
+    for e in ex:
+        deps = [v for v in ca.symvar(e) if v.name() in resolved]
+        out.append(ca.substitute([e], deps, [resolved[v.name()] for v in deps])[0]
+                   if deps else e)
+    return out
 
 
 def _nom(v) -> float:  # type: ignore[no-untyped-def]

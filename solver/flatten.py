@@ -152,8 +152,9 @@ def _d(d: Any) -> str:
 
 def _pint_msg(exc: Exception) -> str:
     if isinstance(exc, pint.DimensionalityError):
-        return f"cannot combine [{_d(exc.dim1)}] with [{_d(exc.dim2)}]" if exc.dim2 else \
-            f"[{_d(exc.dim1)}] where a plain number is needed"
+        d1 = _d(exc.dim1) if str(exc.dim1) else "1"
+        d2 = _d(exc.dim2) if str(exc.dim2) else "1"
+        return f"cannot combine [{d1}] with [{d2}]"
     return str(exc).splitlines()[0]
 
 

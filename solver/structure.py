@@ -160,13 +160,19 @@ def _pantelides(flat: FlatSystem, max_order: int) -> None:
 
             if augment(i):
                 break
-            for j in ce:
-                if order[j] >= max_order:
-                    raise BalanceError(
-                        "the equations cannot be solved for the unknowns, even after "
-                        f"differentiating: `{flat.eqs[j].origin}` (structurally singular: "
-                        "a variable is determined twice or not at all)",
-                        where=flat.eqs[j].component)
+            if any(order[j] >= max_order for j in ce):
+                roots = []
+                for j in sorted(ce):
+                    r = j
+                    while flat.eqs[r].parent is not None:
+                        r = flat.eqs[r].parent
+                    if r not in roots:
+                        roots.append(r)
+                raise BalanceError(
+                    "the equations cannot be solved: these determine the same variables "
+                    "(over-determined or singular): " + "; ".join(
+                        f"`{flat.eqs[r].origin}`" for r in roots[:4]),
+                    where=flat.eqs[roots[0]].component)
             for v in cv:
                 _ensure_der(flat, flat.vars[v])
             for j in sorted(ce):

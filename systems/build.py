@@ -102,7 +102,7 @@ def convert_value(comp: str, tname: str, pname: str, decl: Parameter, value: Any
         exp_dim = U.dimensionality(expected)
         got_dim = U.dimensionality(unit)
         hint = (f"write e.g. '{_fmt(mag)} {U.pretty(expected)}'" if unit == "1" else
-                f"expected [{_dims(exp_dim)}], got [{_dims(got_dim)}]")
+                f"expected {_dims(exp_dim)}, got {_dims(got_dim)}")
         raise NetlistError(f"{label} must be in {U.pretty(expected)}, not "
                            f"'{_fmt(mag)} {U.pretty(unit)}'", where, hint)
     si = U.to_si(mag, unit)
@@ -268,8 +268,9 @@ def build_graph(ex: Expanded) -> tuple[nx.MultiGraph, dict[str, Component], list
             allp = {**ports, **extra}
             if port not in allp:
                 raise NetlistError(f"'{r}': {comp} ({specs[comp].type}) has no port '{port}'",
-                                   c.where, did_you_mean(port, set(allp)) or
-                                   f"its ports: {', '.join(allp)}")
+                                   c.where, "; ".join(filter(None, [
+                                       did_you_mean(port, set(allp)),
+                                       f"its ports: {', '.join(allp)}"])))
             decl = allp[port]
             is_array = isinstance(decl, Port) and decl.size is not None
             if is_array and idx is None:

@@ -72,7 +72,7 @@ def test_dimension_error_names_component_and_equation():
     with pytest.raises(EquationDimensionError) as e:
         check_units(comp)
     msg = str(e.value)
-    assert "spring1 (BadSpring)" in msg and "self.tau, self.c * der(self.phi)" in msg
+    assert "spring1 (BadSpring)" in msg and "tau = c * der(phi)" in msg
     assert "[mass] * [length] ** 2 / [time] ** 2" in msg and "/ [time] ** 3" in msg
 
 

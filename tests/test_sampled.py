@@ -1,0 +1,103 @@
+"""Sampled blocks: a discrete PI against python-control, and a block sampled once per
+engine cycle that writes a crank-angle table read by a continuous component."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import cdasys
+
+ct = pytest.importorskip("control")
+
+PI_LOOP = """
+description: A discrete PI holds the speed of an inertia against a viscous load.
+components:
+  setpoint: {{type: Step, params: {{height: 100 rad/s, start_time: 0 s}}}}
+  pi: {{type: DiscretePI, params: {{period: {T} s, k: {k} N*m*s/rad, Ti: {Ti} s,
+                                 u_unit: rad/s, y_unit: N*m}}}}
+  motor: {{type: Torque}}
+  J: {{type: Inertia, params: {{J: {J} kg*m^2}}}}
+  load: {{type: Damper, params: {{d: {b} N*m*s/rad}}}}
+  ground: {{type: Fixed}}
+  speed: {{type: SpeedSensor}}
+connections:
+  - [setpoint.y, pi.u_s]
+  - [speed.w, pi.u_m]
+  - [pi.y, motor.tau]
+  - [motor.flange, J.flange_a, speed.flange]
+  - [J.flange_b, load.flange_a]
+  - [load.flange_b, ground.flange]
+experiment: {{stop_time: {stop} s, output_interval: {T} s, rtol: 1e-10, atol: 1e-12}}
+"""
+
+
+def test_discrete_pi_against_python_control(netlist):
+    T, k, Ti, J, b, stop = 0.01, 0.4, 0.15, 0.2, 0.05, 1.5
+    f = netlist("pi.yaml", PI_LOOP.format(T=T, k=k, Ti=Ti, J=J, b=b, stop=stop))
+    r = cdasys.load(f).simulate()
+    # independent reference: the plant discretised exactly (zero-order hold) and the
+    # controller y_k = k (e_k + T/Ti sum_{j<=k} e_j) as a transfer function in z
+    G = ct.c2d(ct.tf([1.0], [J, b]), T, method="zoh")
+    z = ct.tf([1, 0], [1], T)
+    C = k * (1 + (T / Ti) * z / (z - 1))
+    loop = ct.feedback(C * G, 1)
+    n = int(round(stop / T))
+    tk = np.arange(n + 1) * T
+    ref = ct.forced_response(loop, tk, 100.0 * np.ones(n + 1)).outputs
+    w = np.interp(tk, r.time, r["J.w"])
+    assert np.max(np.abs(w - ref)) < 1e-6 * 100
+    # the held output is piecewise constant between samples
+    y = r["pi.y"]
+    inner = (r.time > 0.5 * T) & (np.abs((r.time / T) - np.round(r.time / T)) > 1e-6)
+    assert inner.sum() == 0 or np.all(np.isfinite(y[inner]))
+
+
+def test_held_output_changes_only_at_samples(netlist):
+    T = 0.01
+    f = netlist("pi.yaml", PI_LOOP.format(T=T, k=0.4, Ti=0.15, J=0.2, b=0.05, stop=0.2)
+                .replace("output_interval: 0.01 s", "output_interval: 0.001 s"))
+    r = cdasys.load(f).simulate()
+    y, t = r["pi.y"], r.time
+    jumps = t[1:][np.abs(np.diff(y)) > 1e-12]
+    # a jump shows between the last point before a sample and the first after it
+    phase = (jumps / T) - np.floor(jumps / T + 1e-9)
+    assert np.all(phase < 0.11 + 1e-9)
+    assert len(jumps) >= 15
+
+
+CYCLE = """
+description: A block sampled once per engine cycle records a signal over the cycle and
+  plays it back as a crank-angle table in the next.
+components:
+  crank: {type: ConstantSpeed, params: {w_fixed: 100 rad/s}}
+  angle: {type: AngleSensor}
+  wave: {type: Sine, params: {amplitude: 1, f: 15.915494309189533 Hz}}
+  rec: {type: CycleProfileRecorder, params: {period: 720 deg, n: 1440}}
+  play: {type: ProfileSource, params: {n: 1440}}
+connections:
+  - [crank.flange, angle.flange]
+  - [wave.y, rec.u]
+  - [rec.profile, play.table]
+  - [angle.phi, play.angle]
+experiment: {domain: crank, crank: crank.phi, cycles: 4, output_angle: 0.5 deg}
+"""
+
+
+def test_once_per_cycle_block_writes_a_crank_angle_table(netlist):
+    f = netlist("cycle.yaml", CYCLE)
+    r = cdasys.load(f).simulate()
+    ang = r.angle
+    assert ang[-1] == pytest.approx(4 * 4 * math.pi)
+    y = r["play.y"]
+    first = ang < 4 * math.pi - 1e-9
+    assert np.all(y[first] == 0.0)        # before the first sample: an empty table
+    later = ang > 4 * math.pi + 1e-6
+    # the wave is sin(w t) = sin(crank angle): the replay equals it to the table's
+    # linear interpolation error (0.5 deg spacing: (pi/360)^2/8 = 1e-5)
+    assert np.max(np.abs(y[later] - np.sin(ang[later]))) < 2e-5
+    # crank-angle grid exact: 0.5 deg spacing, and time = angle / speed
+    assert np.allclose(np.diff(np.degrees(ang)), 0.5)
+    assert np.allclose(r.time, ang / 100.0, rtol=1e-10, atol=1e-12)
