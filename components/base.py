@@ -35,8 +35,9 @@ import inspect
 import linecache
 import re
 import sys
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Iterable
+from typing import Any, ClassVar
 
 import casadi as ca
 import numpy as np

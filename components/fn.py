@@ -11,7 +11,7 @@ flow costs many small steps or a failed Newton iteration.
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import casadi as ca
@@ -153,7 +153,7 @@ def vertcat(*xs: Any) -> Any:
     return np.array(xs, dtype=float)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _interpolant(grid: tuple[float, ...]) -> ca.Function:
     return ca.interpolant("lut", "linear", [np.asarray(grid)])
 

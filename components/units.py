@@ -9,7 +9,7 @@ A, mol; angles in rad), so that equations are written without conversion factors
 from __future__ import annotations
 
 import re
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -26,7 +26,7 @@ class UnitError(ValueError):
     """A unit that pint does not know, or a value whose dimension is wrong."""
 
 
-@lru_cache(maxsize=None)
+@cache
 def unit(text: str) -> pint.Unit:
     """The pint unit for a unit string ("1" or "" is dimensionless)."""
     text = (text or "1").strip()
@@ -38,7 +38,7 @@ def unit(text: str) -> pint.Unit:
         raise UnitError(f"unknown unit '{text}'") from exc
 
 
-@lru_cache(maxsize=None)
+@cache
 def si_factor(text: str) -> tuple[float, float]:
     """(scale, offset) such that SI value = scale * value + offset for unit `text`."""
     u = unit(text)
@@ -47,7 +47,7 @@ def si_factor(text: str) -> tuple[float, float]:
     return float(b - a), float(a)
 
 
-@lru_cache(maxsize=None)
+@cache
 def base_unit(text: str) -> pint.Unit:
     """The SI base unit that values of `text` are stored in."""
     return Q_(1.0, unit(text)).to_base_units().units
@@ -70,7 +70,7 @@ def _balanced(t: str) -> bool:
     return depth == 0
 
 
-@lru_cache(maxsize=None)
+@cache
 def pretty(text: str) -> str:
     """A short, readable form of a unit for messages and column headers."""
     t = (text or "1").strip()
@@ -124,11 +124,29 @@ def parse_quantity(value: Any) -> tuple[Any, str]:
         unit(u)
         return mags, u
     m = _NUMBER.match(value)
-    if not m:
-        raise UnitError(f"'{value}' is not a number with a unit (write e.g. '72 mm')")
-    mag, u = float(m.group(1)), m.group(2) or "1"
-    unit(u)
-    return mag, u
+    if m:
+        mag, u = float(m.group(1)), m.group(2) or "1"
+        try:
+            unit(u)
+            return mag, u
+        except UnitError:
+            pass
+    # an expression of numbers and units ("2 * 5000 N*m/rad"), parsed by pint's own
+    # tokenizer (no Python eval)
+    try:
+        q = ureg.parse_expression(value)
+    except Exception:
+        q = None
+    if isinstance(q, pint.Quantity) and np.ndim(q.magnitude) == 0:
+        u = f"{q.units:~C}" if not q.dimensionless or q.units != ureg.dimensionless else "1"
+        if "deg" in u and ("C" in u or "F" in u):
+            raise UnitError(f"'{value}': write temperatures with an offset as '25 degC'")
+        return float(q.magnitude), (u or "1")
+    if isinstance(q, (int, float)) and not isinstance(q, bool):
+        return float(q), "1"
+    if m:
+        raise UnitError(f"unknown unit '{m.group(2)}' in '{value}'")
+    raise UnitError(f"'{value}' is not a number with a unit (write e.g. '72 mm')")
 
 
 def to_si(magnitude: Any, unit_text: str) -> Any:

@@ -256,14 +256,18 @@ def segment_functions(dae: DAE, out_names: list[str], domain: str = "time",
     zn = ca.SX.sym("zn", len(dae.z))
     p = ca.SX.sym("p", dae.ps.numel())
     d = ca.SX.sym("d", dae.ds.numel())
-    x = xn * dae.x_nom
-    zz = zn * dae.z_nom
+    # nominal values are inputs, not constants: a model whose start values change keeps
+    # its hash (and its compiled library)
+    xnom = ca.SX.sym("x_nom", len(dae.x))
+    znom = ca.SX.sym("z_nom", len(dae.z))
+    x = xn * xnom
+    zz = zn * znom
     if domain == "time":
         t0, T = ca.SX.sym("t0"), ca.SX.sym("T")
         t = t0 + s * T
         subs_in = [dae.xs, dae.zs, dae.ps, dae.ds, dae.t]
         ode, alg = ca.substitute([dae.ode, dae.alg], subs_in, [x, zz, p, d, t])
-        f_ode = T * ode / dae.x_nom
+        f_ode = T * ode / xnom
         extra = ca.vertcat(t0, T)
         xin = xn
     else:
@@ -276,21 +280,21 @@ def segment_functions(dae: DAE, out_names: list[str], domain: str = "time",
         subs_in = [dae.xs, dae.zs, dae.ps, dae.ds, dae.t]
         ode, alg = ca.substitute([dae.ode, dae.alg], subs_in, [x, zz, p, d, tn])
         omega = ode[k]
-        f_ode = ca.vertcat(D * ode / omega / dae.x_nom, D / omega)
+        f_ode = ca.vertcat(D * ode / omega / xnom, D / omega)
         extra = ca.vertcat(D, T)
         xin = ca.vertcat(xn, tn)
     if xin.numel() == 0:
         # a purely algebraic model: integrate a dummy state that stays zero
         xin = ca.SX.sym("no_state")
         f_ode = ca.SX(0)
-    pin = ca.vertcat(p, d, extra)
+    pin = ca.vertcat(p, d, extra, xnom, znom)
     f = ca.Function("cdasys_dae", [s, xin, zn, pin, ca.SX(0, 1)],
                     [f_ode, alg, ca.SX(0, 1), ca.SX(0, 1)], ca.dyn_in(), ca.dyn_out())
     idx = [dae.names.index(n) for n in out_names]
     outs = dae.exprs[idx] if idx else ca.SX(0, 1)
     tt = ca.SX.sym("t")
     outs = ca.substitute([outs], subs_in, [x, zz, p, d, tt])[0]
-    out = ca.Function("cdasys_out", [xn, zn, p, d, tt], [outs])
+    out = ca.Function("cdasys_out", [xn, zn, ca.vertcat(p, xnom, znom), d, tt], [outs])
     key = hashlib.sha256((f.serialize() + out.serialize() + ca.__version__ + domain
                           ).encode()).hexdigest()[:24]
     return f, out, key

@@ -13,8 +13,9 @@ from __future__ import annotations
 
 import sys
 import traceback
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Any, Iterable
+from typing import Any
 
 import casadi as ca
 import networkx as nx
@@ -24,8 +25,17 @@ import pint
 from cdasys.components import fn
 from cdasys.components import units as U
 from cdasys.components.base import (
-    Component, ComponentError, Connector, EquationDimensionError, Port, RealInput,
-    RealOutput, SampledBlock, TableInput, TableOutput, table_size,
+    Component,
+    ComponentError,
+    Connector,
+    EquationDimensionError,
+    Port,
+    RealInput,
+    RealOutput,
+    SampledBlock,
+    TableInput,
+    TableOutput,
+    table_size,
 )
 
 from .flat import ConnectionSet, Eq, FlatSystem, Var
@@ -606,9 +616,8 @@ def eliminate_aliases(flat: FlatSystem) -> FlatSystem:
 def _alias_pair(res: ca.SX, by_sym: dict[str, Var]) -> tuple[str, str, float] | None:
     """(a, b, sign) if res is a - b (sign +1) or a + b (sign -1) of two unknowns."""
     r = res
-    neg = False
-    if r.is_op(ca.OP_NEG):
-        r, neg = r.dep(0), True
+    if r.is_op(ca.OP_NEG):  # -(a - b) and -(a + b) give the same alias
+        r = r.dep(0)
     if not (r.is_op(ca.OP_SUB) or r.is_op(ca.OP_ADD)):
         return None
     a, b = r.dep(0), r.dep(1)

@@ -18,8 +18,9 @@ import fnmatch
 import math
 import sys
 import time as _time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -188,6 +189,7 @@ class Simulator:
         else:
             s0, s_end = exp.start_time, float(exp.stop_time)  # type: ignore[arg-type]
             step_out = exp.output_interval or (s_end - s0) / 500.0
+        p_out = np.concatenate([p, dae.x_nom, dae.z_nom])
         res_res: list[np.ndarray] = []
         res_s: list[np.ndarray] = []
         res_t: list[np.ndarray] = []
@@ -209,7 +211,12 @@ class Simulator:
                 s = round(off + kk * per, 12)
                 instants.setdefault(s, []).append(bi)
                 kk += 1
-        bounds = sorted(s for s in instants if s0 < s < s_end)
+        # known jumps of sources (a step's start time): segment ends, no block call
+        events: set[float] = set()
+        if not crank:
+            for comp in self.c.components.values():
+                events.update(round(float(te), 12) for te in comp.time_events())
+        bounds = sorted(s for s in set(instants) | events if s0 < s < s_end)
         bounds.append(s_end)
         state = {"x": x, "z": z, "d": d}
         last_sample = {bi: 0 for bi in range(len(self.blocks))}
@@ -221,7 +228,7 @@ class Simulator:
                        ) -> np.ndarray:
             n = xs.shape[1]
             m = self.out_map(n)
-            return np.array(m(xs[:nx_], zs if len(dae.z) else np.zeros((0, n)), p, dd, ts))
+            return np.array(m(xs[:nx_], zs if len(dae.z) else np.zeros((0, n)), p_out, dd, ts))
 
         # values at the start
         t_first = np.array([exp.start_time])
@@ -267,7 +274,7 @@ class Simulator:
                    extra: list[float], cur: float, b: float, t_cur: float
                    ) -> tuple[np.ndarray, np.ndarray]:
         I = self.integrator(grid)
-        pp = np.concatenate([p, state["d"], extra])
+        pp = np.concatenate([p, state["d"], extra, self.dae.x_nom, self.dae.z_nom])
         try:
             r = I(x0=state["x"], z0=state["z"], p=pp)
         except RuntimeError as exc:
@@ -291,7 +298,8 @@ class Simulator:
             I = self.integrator(np.array([0.0, 1.0]))
             extra = [mid - lo, 0.0] if crank else [lo, mid - lo]
             try:
-                r = I(x0=x, z0=z, p=np.concatenate([p, state["d"], extra]))
+                r = I(x0=x, z0=z, p=np.concatenate([p, state["d"], extra, dae.x_nom,
+                                                    dae.z_nom]))
                 xm = np.array(r["xf"]).ravel()
                 if not np.all(np.isfinite(xm)):
                     raise RuntimeError("non-finite")
@@ -325,7 +333,7 @@ class Simulator:
         dae = self.dae
         try:
             extra = [hi - lo, 0.0] if self.exp.domain == "crank" else [lo, hi - lo]
-            r = self.f(0.0, x, z, np.concatenate([p, d, extra]), [])
+            r = self.f(0.0, x, z, np.concatenate([p, d, extra, dae.x_nom, dae.z_nom]), [])
             dx = np.array(r[0]).ravel()[:len(dae.x)]
             xs = x[:len(dae.x)] * dae.x_nom
         except RuntimeError:

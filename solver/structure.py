@@ -137,28 +137,28 @@ def _pantelides(flat: FlatSystem, max_order: int) -> None:
             cache[i] = candidates(i)
         return cache[i]
 
+    def augment(j: int, ce: set[int], cv: set[str]) -> bool:
+        """Pantelides' augmenting path search from equation j (colouring as it goes)."""
+        ce.add(j)
+        hi = [v for v in inc(j) if v not in flat.der_of]
+        for v in hi:
+            if v not in assign:
+                assign[v] = j
+                return True
+        for v in hi:
+            if v not in cv:
+                cv.add(v)
+                if augment(assign[v], ce, cv):
+                    assign[v] = j
+                    return True
+        return False
+
     for k in range(n0):
         i = k
         while True:
             ce: set[int] = set()
             cv: set[str] = set()
-
-            def augment(j: int) -> bool:
-                ce.add(j)
-                hi = [v for v in inc(j) if v not in flat.der_of]
-                for v in hi:
-                    if v not in assign:
-                        assign[v] = j
-                        return True
-                for v in hi:
-                    if v not in cv:
-                        cv.add(v)
-                        if augment(assign[v]):
-                            assign[v] = j
-                            return True
-                return False
-
-            if augment(i):
+            if augment(i, ce, cv):
                 break
             if any(order[j] >= max_order for j in ce):
                 roots = []

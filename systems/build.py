@@ -23,7 +23,14 @@ import pint
 import cdasys.components  # noqa: F401  (registers the library)
 from cdasys.components import units as U
 from cdasys.components.base import (
-    REGISTRY, Component, ComponentError, Parameter, Port, RealInput, RealOutput, TableInput,
+    REGISTRY,
+    Component,
+    ComponentError,
+    Parameter,
+    Port,
+    RealInput,
+    RealOutput,
+    TableInput,
     TableOutput,
 )
 from cdasys.solver.flatten import Connection

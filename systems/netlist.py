@@ -94,7 +94,8 @@ def load_document(path: str | Path, _stack: tuple[str, ...] = ()) -> LDict:
     for k in doc:
         if k not in TOP_KEYS:
             raise NetlistError(f"unknown section '{k}'", _where(doc, k),
-                               did_you_mean(k, TOP_KEYS) or f"sections: {', '.join(sorted(TOP_KEYS))}")
+                               did_you_mean(k, TOP_KEYS) or
+                               f"sections: {', '.join(sorted(TOP_KEYS))}")
     base_names = doc.get("extends")
     if base_names is None:
         for sec in ("components", "parameters", "subsystems", "experiment", "ports"):
@@ -287,6 +288,15 @@ def evaluate(value: Any, env: dict[str, tuple[Any, str]], where: str) -> Any:
         raise NetlistError(f"'{value}': {exc}", where) from None
 
 
+def _valued(value: Any, env: dict[str, tuple[Any, str]], where: str) -> tuple[Any, str]:
+    """(value, where): a plain `$name` keeps the place where that parameter was set."""
+    if isinstance(value, str):
+        m = _REF.fullmatch(value.strip())
+        if m and (m.group(1) or m.group(2)) in env:
+            return env[m.group(1) or m.group(2)]
+    return evaluate(value, env, where), where
+
+
 # ----------------------------------------------------------------------- expansion
 
 
@@ -405,10 +415,8 @@ def expand(doc: LDict, overrides: Overrides | None = None, prefix: str = "",
         if not isinstance(pvals, dict) or not isinstance(svals, dict):
             raise NetlistError(f"component '{name}': params: and start: must be mappings", w)
         path = prefix + name
-        p_here = {k: (evaluate(v, env, _where(pvals, k)), _where(pvals, k))
-                  for k, v in pvals.items()}
-        s_here = {k: (evaluate(v, env, _where(svals, k)), _where(svals, k))
-                  for k, v in svals.items()}
+        p_here = {k: _valued(v, env, _where(pvals, k)) for k, v in pvals.items()}
+        s_here = {k: _valued(v, env, _where(svals, k)) for k, v in svals.items()}
         # values given from above for this component (dotted bindings)
         for k, v in bindings.items():
             if k.startswith(name + "."):

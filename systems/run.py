@@ -12,8 +12,9 @@ fails, everything computed before the failure is written all the same.
 from __future__ import annotations
 
 import time as _time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 

@@ -19,12 +19,16 @@ def _cache(tmp_path_factory, monkeypatch):
     monkeypatch.setenv("CDASYS_CACHE", str(tmp_path_factory.getbasetemp() / "cache"))
 
 
-def run_cli(*args: str, cwd: Path | None = None, timeout: float = 600) -> subprocess.CompletedProcess:
-    """Run `python -m cdasys ARGS` in a fresh process and capture its output."""
+def run_cli(*args: str, cwd: Path | None = None,
+            timeout: float = 600) -> subprocess.CompletedProcess:
+    """Run the installed `cdasys` command (or `python -m cdasys` without an install) in
+    a fresh process and capture its output."""
     env = dict(os.environ)
     env.setdefault("MPLBACKEND", "Agg")
-    return subprocess.run([sys.executable, "-m", "cdasys", *args], cwd=cwd or ROOT,
-                          capture_output=True, text=True, timeout=timeout, env=env)
+    exe = Path(sys.executable).parent / "cdasys"
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "cdasys"]
+    return subprocess.run([*cmd, *args], cwd=cwd or ROOT, capture_output=True, text=True,
+                          timeout=timeout, env=env)
 
 
 def write(tmp_path: Path, name: str, text: str) -> Path:

@@ -8,7 +8,14 @@ import pytest
 
 from cdasys.components import load_all
 from cdasys.components.base import (
-    Component, EquationDimensionError, Flange, Parameter, Port, Variable, der, eq,
+    Component,
+    EquationDimensionError,
+    Flange,
+    Parameter,
+    Port,
+    Variable,
+    der,
+    eq,
 )
 from cdasys.solver.flatten import check_units, instantiate
 
@@ -30,9 +37,8 @@ def sample_component(cls: type[Component]) -> Component:
         else:
             lo = d.min if d.min is not None else 0.0
             params[k] = lo + 1.0
-    for k, d in cls.param_decls().items():  # tables need matching sizes
-        if k in ("values",) and "x1" in cls.param_decls():
-            params[k] = np.arange(9.0)
+    if "x1" in cls.param_decls():  # a 2-D table: 3 x 3 values
+        params["values"] = np.arange(9.0)
     return cls(f"sample_{cls.__name__}", params)
 
 

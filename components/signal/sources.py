@@ -66,7 +66,8 @@ class Ramp(_Source):
     start_time = Parameter("s", 0.0, "start of the ramp")
 
     def time_events(self):
-        return [float(self.param["start_time"]), float(self.param["start_time"] + self.param["duration"])]
+        t0 = float(self.param["start_time"])
+        return [t0, t0 + float(self.param["duration"])]
 
     def equations(self):
         frac = fn.clip((time() - self.start_time) / self.duration, 0.0, 1.0)
