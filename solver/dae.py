@@ -106,20 +106,27 @@ def _tear(flat: FlatSystem, blk: Block) -> tuple[list[str], list[int], list[tupl
             i = mem[0]
             s = V[match[i]].sym
             if ca.depends_on(ca.jacobian(flat.eqs[i].res, s), s):
-                bad = mem
+                tear.append(match[i])   # nonlinear in its own variable: tear that one
+                bad = []
                 break
             seq.append(([i], [match[i]]))
         if bad is None:
             resid = [i for i in eqs if match[i] in tear]
             return tear, resid, seq
-        # tear the variable of the bad part that appears in most of its equations
-        counts = {}
+        if not bad:
+            continue
+        # tear the variable of the loop that appears in most of its equations, preferring
+        # one that appears nonlinearly (it could not be solved for explicitly anyway)
+        counts: dict[str, tuple[int, int]] = {}
         for i in bad:
             for v in inc[i]:
                 if v not in tear and any(match[j] == v for j in bad):
-                    counts[v] = counts.get(v, 0) + 1
+                    s = V[v].sym
+                    nl = int(ca.depends_on(ca.jacobian(flat.eqs[i].res, s), s))
+                    c, n = counts.get(v, (0, 0))
+                    counts[v] = (c + 1, n + nl)
         if not counts:
-            counts = {match[i]: 1 for i in bad}
+            counts = {match[i]: (1, 0) for i in bad}
         tear.append(max(sorted(counts), key=lambda v: counts[v]))
 
 

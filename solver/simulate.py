@@ -230,6 +230,9 @@ class Simulator:
             m = self.out_map(n)
             return np.array(m(xs[:nx_], zs if len(dae.z) else np.zeros((0, n)), p_out, dd, ts))
 
+        if len(dae.z):
+            z = self._consistent_algebraics(x, z, p, d, s0, exp.start_time)
+            state["z"] = z
         # values at the start
         t_first = np.array([exp.start_time])
         v0 = outputs_at(x.reshape(-1, 1), z.reshape(-1, 1), t_first, d)
@@ -269,6 +272,31 @@ class Simulator:
             raise
         prog.close()
         return self._result(res_res, res_s, res_t)
+
+    def _consistent_algebraics(self, x: np.ndarray, z: np.ndarray, p: np.ndarray,
+                               d: np.ndarray, s0: float, t0: float) -> np.ndarray:
+        """Solve the algebraic equations at the start (Newton, then KINSOL with a line
+        search) from the start values, before IDAS takes over."""
+        dae, crank = self.dae, self.exp.domain == "crank"
+        zs = ca.MX.sym("z", len(dae.z))
+        extra = [1.0, 0.0] if crank else [t0, 1.0]
+        pp = np.concatenate([p, d, extra, dae.x_nom, dae.z_nom])
+        G = ca.Function("G", [zs], [self.f(0.0, x, zs, pp, ca.DM(0, 1))[1]])
+        for plugin, opts in (("newton", {"max_iter": 500}),
+                             ("kinsol", {"strategy": "linesearch", "max_iter": 500})):
+            try:
+                rf = ca.rootfinder("init", plugin, G, {**opts, "error_on_fail": True})
+                zsol = np.array(rf(z)).ravel()
+                if np.all(np.isfinite(zsol)):
+                    return zsol
+            except RuntimeError:
+                continue
+        names = ", ".join(dae.z[:5])
+        raise SimulationError(
+            f"simulation failed at t = {t0:g} s: no consistent initial values of the "
+            f"algebraic loop variables {names} from their start values (give the "
+            "components start values nearer the solution)",
+            None) from None
 
     def _integrate(self, grid: np.ndarray, state: dict[str, np.ndarray], p: np.ndarray,
                    extra: list[float], cur: float, b: float, t_cur: float

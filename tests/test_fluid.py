@@ -112,3 +112,30 @@ experiment: {stop_time: 5 s, output_interval: 5 ms, rtol: 1e-10, atol: 1e-12}
     assert r["a.p"][-1] == pytest.approx(r["b.p"][-1], rel=1e-3)
     p_mix = U[0] / cv * R / 3e-3
     assert r["a.p"][-1] == pytest.approx(p_mix, rel=1e-3)
+
+
+def test_orifices_in_series_solve_an_algebraic_loop(netlist):
+    """Two orifices with no volume between them: the pressure between is the root of
+    m1(p) = m2(p), a nonlinear algebraic loop the compiler tears and IDAS solves."""
+    from scipy.optimize import brentq
+    f = netlist("series.yaml", """
+components:
+  hi: {type: Ambient, params: {p: 3 bar, T: 300 K, medium: air_const}}
+  o1: {type: Orifice, params: {A: 2 mm^2, Cd: 1, medium: air_const}}
+  o2: {type: Orifice, params: {A: 3 mm^2, Cd: 1, medium: air_const}}
+  lo: {type: Ambient, params: {p: 1 bar, T: 300 K, medium: air_const}}
+connections:
+  - [hi.ports.1, o1.port_a]
+  - [o1.port_b, o2.port_a]
+  - [o2.port_b, lo.ports.1]
+experiment: {stop_time: 1 ms}
+""")
+    m = cdasys.load(f)
+    dae = m.compile().dae
+    assert len(dae.z) >= 1
+    r = m.simulate()
+    # isenthalpic: the gas between is at 300 K
+    pm = brentq(lambda p: heywood_mass_flow(2e-6, 3e5, 300.0, p)
+                - heywood_mass_flow(3e-6, p, 300.0, 1e5), 1.0001e5, 2.9999e5, xtol=1e-6)
+    assert r["o1.port_b.p"][-1] == pytest.approx(pm, rel=1e-6)
+    assert r["o1.m_flow"][-1] == pytest.approx(r["o2.m_flow"][-1], rel=1e-9)
