@@ -518,6 +518,13 @@ class Component:
         simulator ends a segment there, so the integrator does not step across a jump."""
         return []
 
+    def crank_events(self) -> list[CrankEvent]:
+        """Events at crank angles (the crank domain only): Modelica's `when` + `reinit`.
+        Each gives the absolute crank angle of its next occurrence (taken modulo its
+        period) and new values for some of the component's states. Their code runs
+        between integrator calls, never inside the right-hand side."""
+        return []
+
     def check_parameters(self) -> None:
         """Extra checks of parameter values; raise ComponentError with a hint."""
 
@@ -539,6 +546,23 @@ class Component:
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.name!r})"
+
+
+@dataclass
+class CrankEvent:
+    """A discrete event of a component at a crank angle.
+
+    angle(values) -> absolute crank angle [rad] of the event (any real number: it recurs
+    every `period`); action(values) -> {state name: new value (SI)}. `values` maps the
+    names in `needs` (the component's own variables and inputs) to their values at the
+    event. The simulator places events on the output grid of the crank domain (0.5 deg by
+    default), so that every integrator segment is a whole number of output intervals."""
+
+    name: str
+    angle: Any
+    action: Any
+    needs: tuple[str, ...] = ()
+    period: float = 4 * 3.141592653589793
 
 
 def doc_summary(cls: type) -> str:
@@ -634,4 +658,5 @@ __all__ = [
     "HeatPort", "Pin", "Parameter", "Variable", "Port", "RealInput", "RealOutput",
     "TableInput", "TableOutput", "Potential", "Flow", "Stream", "eq", "der", "inStream",
     "time", "REGISTRY", "ComponentError", "EquationDimensionError", "REQUIRED", "field",
+    "CrankEvent",
 ]

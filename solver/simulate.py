@@ -129,7 +129,16 @@ class Simulator:
                         wanted += [m for m in names if m not in wanted]
         if exp.domain == "crank" and exp.crank not in wanted:
             wanted.append(exp.crank)  # type: ignore[arg-type]
+        self._setup_events()
+        for comp, ev, _ in self.events:
+            for n in ev.needs:
+                full = f"{comp.name}.{n}"
+                names = [full] if full in dae.names else [m for m in dae.names
+                                                          if m.startswith(full + "[")]
+                wanted += [m for m in names if m not in wanted]
         self.out_names = wanted
+        self._event_indices()
+        self._x_index = {n: i for i, n in enumerate(dae.x)}
         t0 = _time.perf_counter()
         f, out, key = segment_functions(dae, wanted, exp.domain, exp.crank)
         self.build_time = _time.perf_counter() - t0
@@ -173,6 +182,7 @@ class Simulator:
 
     # -- the run --------------------------------------------------------------------
     def run(self, on_segment: Callable[[float], None] | None = None) -> Result:
+        """Integrate from start to stop; blocks and events between segments."""
         dae, exp = self.dae, self.exp
         crank = exp.domain == "crank"
         nx_ = len(dae.x)
@@ -189,11 +199,7 @@ class Simulator:
         else:
             s0, s_end = exp.start_time, float(exp.stop_time)  # type: ignore[arg-type]
             step_out = exp.output_interval or (s_end - s0) / 500.0
-        p_out = np.concatenate([p, dae.x_nom, dae.z_nom])
-        res_res: list[np.ndarray] = []
-        res_s: list[np.ndarray] = []
-        res_t: list[np.ndarray] = []
-        # sample instants
+        # sample instants of the blocks
         instants: dict[float, list[int]] = {}
         for bi, (_, b) in enumerate(self.blocks):
             if (b.clock_domain == "crank") != crank:
@@ -208,16 +214,21 @@ class Simulator:
                 step_out = min(step_out, float(res_b))
             kk = math.ceil((s0 - off) / per - 1e-9)
             while off + kk * per <= s_end + 1e-12:
-                s = round(off + kk * per, 12)
-                instants.setdefault(s, []).append(bi)
+                instants.setdefault(round(off + kk * per, 12), []).append(bi)
                 kk += 1
         # known jumps of sources (a step's start time): segment ends, no block call
         events: set[float] = set()
         if not crank:
             for comp in self.c.components.values():
                 events.update(round(float(te), 12) for te in comp.time_events())
-        bounds = sorted(s for s in set(instants) | events if s0 < s < s_end)
-        bounds.append(s_end)
+        fixed = sorted(s_ for s_ in set(instants) | events if s0 < s_ < s_end)
+        fixed.append(s_end)
+        self.step_out = step_out
+        self.s0 = s0
+        p_out = np.concatenate([p, dae.x_nom, dae.z_nom])
+        res_res: list[np.ndarray] = []
+        res_s: list[np.ndarray] = []
+        res_t: list[np.ndarray] = []
         state = {"x": x, "z": z, "d": d}
         last_sample = {bi: 0 for bi in range(len(self.blocks))}
         prog = Progress(s_end - s0, "simulating", exp.progress)
@@ -228,23 +239,32 @@ class Simulator:
                        ) -> np.ndarray:
             n = xs.shape[1]
             m = self.out_map(n)
-            return np.array(m(xs[:nx_], zs if len(dae.z) else np.zeros((0, n)), p_out, dd, ts))
+            return np.array(m(xs[:nx_], zs if len(dae.z) else np.zeros((0, n)), p_out, dd,
+                              ts))
 
         if len(dae.z):
-            z = self._consistent_algebraics(x, z, p, d, s0, exp.start_time)
-            state["z"] = z
-        # values at the start
+            state["z"] = self._consistent_algebraics(x, z, p, d, s0, exp.start_time)
         t_first = np.array([exp.start_time])
-        v0 = outputs_at(x.reshape(-1, 1), z.reshape(-1, 1), t_first, d)
+        v0 = outputs_at(state["x"].reshape(-1, 1), state["z"].reshape(-1, 1), t_first, d)
         res_res.append(v0)
         res_s.append(np.array([s0]))
         res_t.append(t_first)
-        cur = s0
-        self._call_blocks(instants.get(round(s0, 12), []), s0, exp.start_time, v0[:, -1],
-                          res_res, res_s, res_t, last_sample, state)
-        t_cur = exp.start_time
+        cur, t_cur = s0, exp.start_time
+        vals = v0[:, -1]
+        self._call_blocks(instants.get(round(s0, 12), []), s0, t_cur, vals, res_res, res_s,
+                          res_t, last_sample, state)
+        fi = 0
         try:
-            for b in bounds:
+            while cur < s_end - 1e-12 * max(1.0, abs(s_end)):
+                while fixed[fi] <= cur + 1e-12 * max(1.0, abs(cur)):
+                    fi += 1
+                b = fixed[fi]
+                due: list[int] = []
+                if self.events:
+                    nxt = self._next_events(cur, vals)
+                    if nxt and nxt[0][0] < b - 1e-9 * step_out:
+                        b = nxt[0][0]
+                    due = [j for a, j in nxt if abs(a - b) < 1e-9 * step_out]
                 k_lo = math.floor((cur - s0) / step_out + 1e-9) + 1
                 k_hi = math.ceil((b - s0) / step_out - 1e-9) - 1
                 pts = s0 + step_out * np.arange(k_lo, k_hi + 1)
@@ -253,15 +273,18 @@ class Simulator:
                 extra = [b - cur, 0.0] if crank else [cur, b - cur]
                 xs, zs = self._integrate(grid, state, p, extra, cur, b, t_cur)
                 ts = xs[-1] if crank else cur + grid[1:] * (b - cur)
-                vals = outputs_at(xs, zs, ts, state["d"])
-                res_res.append(vals)
+                outv = outputs_at(xs, zs, ts, state["d"])
+                res_res.append(outv)
                 res_s.append(cur + grid[1:] * (b - cur))
                 res_t.append(np.asarray(ts).ravel())
                 state["x"] = xs[:, -1].copy()
-                state["z"] = zs[:, -1].copy() if len(dae.z) else z
+                state["z"] = zs[:, -1].copy() if len(dae.z) else state["z"]
                 t_cur = float(np.ravel(ts)[-1])
                 cur = b
-                self._call_blocks(instants.get(round(b, 12), []), b, t_cur, vals[:, -1],
+                vals = outv[:, -1]
+                if due:
+                    self._apply_events(due, vals, state)
+                self._call_blocks(instants.get(round(b, 12), []), b, t_cur, vals,
                                   res_res, res_s, res_t, last_sample, state)
                 prog.update(cur - s0)
                 if on_segment:
@@ -270,8 +293,77 @@ class Simulator:
             prog.close()
             err.result = self._result(res_res, res_s, res_t, failed=str(err))
             raise
+        except KeyboardInterrupt:
+            prog.close()
+            raise SimulationError(f"interrupted at {self._where(t_cur, cur)}",
+                                  self._result(res_res, res_s, res_t,
+                                               failed="interrupted")) from None
         prog.close()
         return self._result(res_res, res_s, res_t)
+
+    def _where(self, t: float, s: float) -> str:
+        w = f"t = {t:.6g} s"
+        if self.exp.domain == "crank":
+            w += f", crank angle = {math.degrees(s):.2f} deg"
+        return w
+
+    # -- component events (crank domain) ----------------------------------------------
+    def _setup_events(self) -> None:
+        self.events: list[tuple[Any, Any, dict[str, Any]]] = []
+        for path, comp in self.c.components.items():
+            for ev in comp.crank_events():
+                if self.exp.domain != "crank":
+                    raise ValueError(f"{path} has crank-angle events ({ev.name}): run it "
+                                     "with experiment.domain: crank")
+                self.events.append((comp, ev, {}))
+        return None
+
+    def _event_indices(self) -> None:
+        """Map each event's needed names and the states it sets to indices."""
+        idx = {n: i for i, n in enumerate(self.out_names)}
+        for comp, ev, need_idx in self.events:
+            for n in ev.needs:
+                full = f"{comp.name}.{n}"
+                names = [full] if full in idx else [m for m in self.out_names
+                                                    if m.startswith(full + "[")]
+                if not names:
+                    raise ValueError(f"event {ev.name} of {comp.name} reads '{n}', which "
+                                     "is not a variable of the model")
+                need_idx[n] = idx[names[0]] if len(names) == 1 else [idx[m] for m in names]
+
+    def _values(self, need_idx: dict[str, Any], vals: np.ndarray) -> dict[str, Any]:
+        return {n: (float(vals[i]) if isinstance(i, int) else vals[i].copy())
+                for n, i in need_idx.items()}
+
+    def _next_events(self, cur: float, vals: np.ndarray) -> list[tuple[float, int]]:
+        """(angle, event index) of each event's next occurrence after `cur`, on the grid."""
+        out = []
+        h = self.step_out
+        for j, (_comp, ev, need_idx) in enumerate(self.events):
+            a = float(ev.angle(self._values(need_idx, vals)))
+            per = ev.period
+            k = math.floor((cur - a) / per) + 1
+            cand = a + k * per
+            q = self.s0 + h * round((cand - self.s0) / h)
+            if q <= cur + 1e-9 * h:
+                q = self.s0 + h * round((cand + per - self.s0) / h)
+            out.append((q, j))
+        out.sort()
+        return out
+
+    def _apply_events(self, due: list[int], vals: np.ndarray,
+                      state: dict[str, np.ndarray]) -> None:
+        dae = self.dae
+        for j in due:
+            comp, ev, need_idx = self.events[j]
+            new = ev.action(self._values(need_idx, vals)) or {}
+            for n, v in new.items():
+                full = f"{comp.name}.{n}"
+                if full not in self._x_index:
+                    raise ValueError(f"event {ev.name} of {comp.name} sets '{n}', which is "
+                                     "not a state of the model")
+                k = self._x_index[full]
+                state["x"][k] = float(v) / dae.x_nom[k]
 
     def _consistent_algebraics(self, x: np.ndarray, z: np.ndarray, p: np.ndarray,
                                d: np.ndarray, s0: float, t0: float) -> np.ndarray:
