@@ -229,6 +229,19 @@ class Variable(Declaration):
         self.max = max
 
 
+class Held(Declaration):
+    """A value held constant between a component's events (Modelica's discrete Real):
+    a known of the continuous system, written only by the component's crank events
+    (e.g. the state at the spark that the flame model refers to)."""
+
+    def __init__(self, unit: str = "1", start: float = 0.0, description: str = "",
+                 nominal: float | None = None):
+        self.unit = unit
+        self.start = start
+        self.description = description
+        self.nominal = nominal
+
+
 class Port(Declaration):
     """An acausal port of a connector type. `size` > 1 or a parameter name makes an
     array of ports, addressed `name[1]` .. `name[n]` in netlists (1-based, as Modelica)."""
@@ -654,7 +667,7 @@ def is_symbolic(x: Any) -> bool:
 
 
 __all__ = [
-    "Component", "SampledBlock", "Connector", "Flange", "TranslationalFlange", "FluidPort",
+    "Held", "Component", "SampledBlock", "Connector", "Flange", "TranslationalFlange", "FluidPort",
     "HeatPort", "Pin", "Parameter", "Variable", "Port", "RealInput", "RealOutput",
     "TableInput", "TableOutput", "Potential", "Flow", "Stream", "eq", "der", "inStream",
     "time", "REGISTRY", "ComponentError", "EquationDimensionError", "REQUIRED", "field",

@@ -41,11 +41,32 @@ def dims(x: Any) -> Any:
     return x.dimensionality if _is_q(x) else Q_(1.0).dimensionality
 
 
+def dims_equal(a: Any, b: Any, tol: float = 1e-9) -> bool:
+    """Dimensionalities equal up to rounding of fractional exponents (x**(1/3)**3)."""
+    keys = set(a) | set(b)
+    return all(abs(float(a.get(k, 0)) - float(b.get(k, 0))) < tol for k in keys)
+
+
 def _same_dims(name: str, *xs: Any) -> None:
     d = [dims(x) for x in xs]
-    if any(di != d[0] for di in d[1:]):
+    if any(not dims_equal(di, d[0]) for di in d[1:]):
         parts = ", ".join(f"[{_fmt_dims(di)}]" for di in d)
         raise DimensionMismatch(f"{name}() of operands with different dimensions: {parts}")
+
+
+def _align(a: Any, b: Any) -> tuple[Any, Any]:
+    """Both operands in a's base units (their dimensions were checked equal up to the
+    rounding of fractional exponents, which pint itself would reject)."""
+    if _is_q(a) and _is_q(b):
+        a = a.to_base_units()
+        return a, Q_(b.to_base_units().magnitude, a.units)
+    if _is_q(a):
+        a = a.to_base_units()
+        return a, Q_(b, a.units)
+    if _is_q(b):
+        b = b.to_base_units()
+        return Q_(a, b.units), b
+    return a, b
 
 
 def _fmt_dims(d: Any) -> str:
@@ -85,21 +106,21 @@ def atan2(y: Any, x: Any) -> Any:
     if is_symbolic(y, x):
         return ca.atan2(y, x)
     _same_dims("atan2", y, x)
-    return np.arctan2(y, x)
+    return np.arctan2(*_align(y, x))
 
 
 def fmin(a: Any, b: Any) -> Any:
     if is_symbolic(a, b):
         return ca.fmin(a, b)
     _same_dims("fmin", a, b)
-    return np.minimum(a, b)
+    return np.minimum(*_align(a, b))
 
 
 def fmax(a: Any, b: Any) -> Any:
     if is_symbolic(a, b):
         return ca.fmax(a, b)
     _same_dims("fmax", a, b)
-    return np.maximum(a, b)
+    return np.maximum(*_align(a, b))
 
 
 def clip(x: Any, lo: Any, hi: Any) -> Any:

@@ -179,7 +179,7 @@ def solve_blocks(flat: FlatSystem, blocks: list[Block]) -> DAE:
         ex = _resolve(solved_syms, solved_defs, ex)
     ode, alg_e, out = ex
     p_names = [n for n, v in V.items() if v.kind == "param"]
-    d_names = [n for n, v in V.items() if v.kind in ("discrete", "table")]
+    d_names = [n for n, v in V.items() if v.kind in ("discrete", "table", "held")]
     xs = ca.vertcat(*[V[n].sym for n in states]) if states else ca.SX(0, 1)
     zs = ca.vertcat(*[V[n].sym for n in z]) if z else ca.SX(0, 1)
     ps = ca.vertcat(*[V[n].sym for n in p_names]) if p_names else ca.SX(0, 1)
@@ -259,7 +259,14 @@ def segment_functions(dae: DAE, out_names: list[str], domain: str = "time",
     where omega is the derivative of the crank angle state and D the segment's angle span.
     States and algebraics are scaled by their nominal values."""
     s = ca.SX.sym("s")
-    xn = ca.SX.sym("xn", len(dae.x))
+    nx = len(dae.x)
+    dyn, quad = split_quadratures(dae, crank)
+    xd = ca.SX.sym("xn", len(dyn))
+    # the full scaled state: the quadratures appear in no expression of the dynamics
+    xn = ca.SX.zeros(nx)
+    for i, k in enumerate(dyn):
+        xn[k] = xd[i]
+    xn_out = ca.SX.sym("xn", nx)
     zn = ca.SX.sym("zn", len(dae.z))
     p = ca.SX.sym("p", dae.ps.numel())
     d = ca.SX.sym("d", dae.ds.numel())
@@ -274,9 +281,9 @@ def segment_functions(dae: DAE, out_names: list[str], domain: str = "time",
         t = t0 + s * T
         subs_in = [dae.xs, dae.zs, dae.ps, dae.ds, dae.t]
         ode, alg = ca.substitute([dae.ode, dae.alg], subs_in, [x, zz, p, d, t])
-        f_ode = T * ode / xnom
+        f_all = T * ode / xnom
         extra = ca.vertcat(t0, T)
-        xin = xn
+        xin = xd
     else:
         if crank not in dae.x:
             raise CompileError(f"the crank angle variable '{crank}' is not a state of the "
@@ -287,24 +294,47 @@ def segment_functions(dae: DAE, out_names: list[str], domain: str = "time",
         subs_in = [dae.xs, dae.zs, dae.ps, dae.ds, dae.t]
         ode, alg = ca.substitute([dae.ode, dae.alg], subs_in, [x, zz, p, d, tn])
         omega = ode[k]
-        f_ode = ca.vertcat(D * ode / omega / xnom, D / omega)
+        f_all = D * ode / omega / xnom
         extra = ca.vertcat(D, T)
-        xin = ca.vertcat(xn, tn)
+        xin = ca.vertcat(xd, tn)
+    f_ode = f_all[dyn] if dyn else ca.SX(0, 1)
+    f_quad = f_all[quad] if quad else ca.SX(0, 1)
+    if domain != "time":
+        f_ode = ca.vertcat(f_ode, D / omega)
     if xin.numel() == 0:
         # a purely algebraic model: integrate a dummy state that stays zero
         xin = ca.SX.sym("no_state")
         f_ode = ca.SX(0)
     pin = ca.vertcat(p, d, extra, xnom, znom)
+    # common subexpression elimination: the media polynomials, geometry and flow laws
+    # appear many times in a model; merging them makes the function ~3x smaller
     f = ca.Function("cdasys_dae", [s, xin, zn, pin, ca.SX(0, 1)],
-                    [f_ode, alg, ca.SX(0, 1), ca.SX(0, 1)], ca.dyn_in(), ca.dyn_out())
+                    [f_ode, alg, f_quad, ca.SX(0, 1)], ca.dyn_in(), ca.dyn_out(),
+                    {"cse": True})
     idx = [dae.names.index(n) for n in out_names]
     outs = dae.exprs[idx] if idx else ca.SX(0, 1)
     tt = ca.SX.sym("t")
-    outs = ca.substitute([outs], subs_in, [x, zz, p, d, tt])[0]
-    out = ca.Function("cdasys_out", [xn, zn, ca.vertcat(p, xnom, znom), d, tt], [outs])
+    outs = ca.substitute([outs], subs_in, [xn_out * xnom, zz, p, d, tt])[0]
+    out = ca.Function("cdasys_out", [xn_out, zn, ca.vertcat(p, xnom, znom), d, tt], [outs],
+                      {"cse": True})
     key = hashlib.sha256((f.serialize() + out.serialize() + ca.__version__ + domain
                           ).encode()).hexdigest()[:24]
     return f, out, key
+
+
+def split_quadratures(dae: DAE, crank: str | None = None) -> tuple[list[int], list[int]]:
+    """Indices of the states that the dynamics depend on, and of the others: pure
+    integrals (work, heat, mass accounts) that CasADi integrates as quadratures, outside
+    the Newton iterations and the Jacobian (a smaller linear system at every step)."""
+    nx = len(dae.x)
+    if nx == 0:
+        return [], []
+    sp = ca.jacobian_sparsity(ca.vertcat(dae.ode, dae.alg), dae.xs)
+    used = set(sp.get_col())
+    keep = dae.x.index(crank) if crank in dae.x else None
+    dyn = [k for k in range(nx) if k in used or k == keep]
+    quad = [k for k in range(nx) if k not in dyn]
+    return dyn, quad
 
 
 def cache_dir() -> Path:
@@ -315,11 +345,34 @@ def cache_dir() -> Path:
     return p
 
 
+def state_jacobian(f: ca.Function) -> ca.Function:
+    """The Jacobian of the DAE function in CasADi's naming (`jac_<name>`), with the
+    blocks the integrators use (d(ode, alg)/d(x, z)) and structural zeros for the
+    others (time, parameters): what a simulation needs, at a fraction of the code of the
+    full Jacobian. (Sensitivities with respect to parameters use the uncompiled path.)"""
+    ins = [ca.SX.sym(n, f.sparsity_in(i)) for i, n in enumerate(f.name_in())]
+    outs = f(*ins)
+    nominal = [ca.SX.sym("out_" + n, f.sparsity_out(i)) for i, n in enumerate(f.name_out())]
+    blocks, names = [], []
+    for i, on in enumerate(f.name_out()):
+        for j, inn in enumerate(f.name_in()):
+            shape = (f.sparsity_out(i).nnz(), f.sparsity_in(j).nnz())
+            if on in ("ode", "alg") and inn in ("x", "z") and min(shape) > 0:
+                blocks.append(ca.jacobian(outs[i], ins[j]))
+            else:
+                blocks.append(ca.SX(*shape))
+            names.append(f"jac_{on}_{inn}")
+    return ca.Function(f"jac_{f.name()}", [*ins, *nominal], blocks,
+                       [*f.name_in(), *[f"out_{n}" for n in f.name_out()]], names,
+                       {"cse": True})
+
+
 def compile_functions(f: ca.Function, out: ca.Function, key: str,
-                      flags: tuple[str, ...] = ("-O2",)) -> tuple[ca.Function, ca.Function, bool]:
-    """Generate C code for the DAE function (with its Jacobian) and the output function,
-    compile it with the system C compiler and load it. The library is cached under the
-    model's hash: a second run loads it in milliseconds. Returns (f, out, was_cached)."""
+                      flags: tuple[str, ...] = ("-O1",)) -> tuple[ca.Function, ca.Function, bool]:
+    """Generate C code for the DAE function (with its state Jacobian) and the output
+    function, compile it with the system C compiler and load it. The library is cached
+    under the model's hash: a second run loads it in milliseconds. Returns (f, out,
+    was_cached)."""
     lib = cache_dir() / f"{key}.so"
     cached = lib.exists()
     if not cached:
@@ -329,7 +382,7 @@ def compile_functions(f: ca.Function, out: ca.Function, key: str,
             try:
                 cg = ca.CodeGenerator("model.c", {"with_header": False})
                 cg.add(f)
-                cg.add(f.jacobian())
+                cg.add(state_jacobian(f))
                 cg.add(out)
                 cg.generate()
                 cc = os.environ.get("CC", "gcc")

@@ -18,7 +18,7 @@ import casadi as ca
 UNKNOWN_KINDS = {"var", "potential", "flow", "stream", "instream", "input", "output", "der",
                  "table_in"}
 #: kinds of knowns: parameters and the held outputs of sampled blocks
-KNOWN_KINDS = {"param", "discrete", "table"}
+KNOWN_KINDS = {"param", "discrete", "table", "held"}
 
 
 @dataclass
@@ -39,6 +39,8 @@ class Var:
     value: Any = None  # for parameters: the SI value
     min: float | None = None
     max: float | None = None
+    #: the start value was given (netlist start: or a component's start_values)
+    start_given: bool = False
 
 
 @dataclass

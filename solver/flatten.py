@@ -29,6 +29,7 @@ from cdasys.components.base import (
     ComponentError,
     Connector,
     EquationDimensionError,
+    Held,
     Port,
     RealInput,
     RealOutput,
@@ -104,6 +105,9 @@ def check_units(comp: Component) -> None:
             values[k] = _si_quantity(v, comp.param_unit(k))
         else:
             values[k] = v
+    for k, d in comp.declarations.items():
+        if isinstance(d, Held):
+            values[k] = U.Q_(float(d.start) or 1.0, U.base_unit(d.unit))
     for k, d in comp.var_decls().items():
         s = comp.start.get(k)
         if s is None:
@@ -139,7 +143,7 @@ def check_units(comp: Component) -> None:
         for e in eqs:
             dl, dr = fn.dims(e.lhs), fn.dims(e.rhs)
             zero = _is_zero(e.lhs) or _is_zero(e.rhs)
-            if dl != dr and not zero:
+            if not fn.dims_equal(dl, dr) and not zero:
                 raise EquationDimensionError(
                     f"{comp.name} ({src.__name__}): the two sides of `{e.describe()}` "
                     f"(line {e.line}) differ in dimension: left [{_d(dl)}], right [{_d(dr)}]",
@@ -197,15 +201,17 @@ def _elements(x: Any) -> list[ca.SX]:
     return [x[i] for i in range(x.numel())]
 
 
-def _start_of(comp: Component, name: str, decl: Any) -> np.ndarray:
+def _start_of(comp: Component, name: str, decl: Any) -> tuple[np.ndarray, int]:
+    """(start values, how it was given: 2 netlist start:, 1 start_values(), 0 default)."""
     hook = comp._starts
     if name in comp.start:
-        s = comp.start[name]
+        s, given = comp.start[name], 2
     elif name in hook:
-        s = hook[name]
+        s, given = hook[name], 1
     else:
         s = U.to_si(decl.start, decl.unit) if not isinstance(decl.start, str) else 0.0
-    return np.broadcast_to(np.asarray(s, dtype=float), (decl.size,)).copy()
+        given = 0
+    return np.broadcast_to(np.asarray(s, dtype=float), (decl.size,)).copy(), given
 
 
 def instantiate(components: dict[str, Component], *, check: bool = True) -> FlatSystem:
@@ -247,15 +253,24 @@ def _instantiate_one(flat: FlatSystem, path: str, comp: Component) -> None:
     owed_names: list[str] = []
     for k, d in comp.var_decls().items():
         sym, names = _syms(f"{path}.{k}", d.size)
-        start = _start_of(comp, k, d)
+        start, given = _start_of(comp, k, d)
         nominal = d.nominal if d.nominal is not None else None
         for n, s, st in zip(names, _elements(sym), start):
             nom = abs(nominal) if nominal else (abs(st) if st else 1.0)
             flat.add_var(Var(n, s, d.unit, "var", path, start=float(st), nominal=nom,
-                             description=d.description, min=d.min, max=d.max))
+                             description=d.description, min=d.min, max=d.max,
+                             start_given=given))
         values[k] = sym
         owed += d.size
         owed_names += names
+    for k, d in comp.declarations.items():
+        if isinstance(d, Held):
+            n = f"{path}.{k}"
+            st = comp._starts.get(k, U.to_si(d.start, d.unit))  # type: ignore[attr-defined]
+            sym = ca.SX.sym(n)
+            flat.add_var(Var(n, sym, d.unit, "held", path, start=float(st), value=float(st),
+                             description=d.description))
+            values[k] = sym
     for k, d in comp.port_decls().items():
         n_inst = comp.port_size(k)
         if isinstance(d, Port):
@@ -285,8 +300,10 @@ def _instantiate_one(flat: FlatSystem, path: str, comp: Component) -> None:
             unit = comp.unit_of(d)
             for n, s in zip(names, _elements(sym)):
                 flat.add_var(Var(n, s, unit, "input", path, description=d.description))
-            flat.ports[ppath] = PortInfo(ppath, path, k, "real input", "input", None,
-                                         {"y": names}, d.optional, unit, d.default)
+            # a vector signal is an array of scalar signal ports: name[1], name[2], ...
+            for n in names:
+                flat.ports[n] = PortInfo(n, path, k, "real input", "input", None, {"y": [n]},
+                                         d.optional, unit, d.default)
             values[k] = sym
         elif isinstance(d, RealOutput):
             ppath = f"{path}.{k}"
@@ -303,8 +320,9 @@ def _instantiate_one(flat: FlatSystem, path: str, comp: Component) -> None:
             else:
                 owed += d.size
                 owed_names += names
-            flat.ports[ppath] = PortInfo(ppath, path, k, "real output", "output", None,
-                                         {"y": names}, True, unit)
+            for n in names:
+                flat.ports[n] = PortInfo(n, path, k, "real output", "output", None,
+                                         {"y": [n]}, True, unit)
             values[k] = sym
     for k, d in comp.declarations.items():
         if isinstance(d, TableInput):
@@ -601,6 +619,10 @@ def eliminate_aliases(flat: FlatSystem) -> FlatSystem:
         flat.aliases[n] = (s, r)
         olds.append(V[n].sym)
         news.append(s * V[r].sym)
+        # the kept variable takes a start value given for one of its aliases
+        if int(V[n].start_given) > int(V[r].start_given):
+            V[r].start = s * V[n].start
+            V[r].start_given = V[n].start_given
     res = ca.vertcat(*[e.res for e in keep]) if keep else ca.SX(0, 1)
     res = ca.substitute([res], [ca.vertcat(*olds)], [ca.vertcat(*news)])[0]
     for i, e in enumerate(keep):

@@ -149,7 +149,12 @@ class Simulator:
             f, out, self.cached = compile_functions(f, out, key)
             self.compile_time = _time.perf_counter() - t0
         self.f, self.out, self.key = f, out, key
+        from .dae import split_quadratures
+        self.dyn, self.quad = split_quadratures(
+            dae, exp.crank if exp.domain == "crank" else None)
         self._integrators: dict[tuple[float, ...], ca.Function] = {}
+        #: extra options of the CasADi integrator (e.g. {"linear_solver": "csparse"})
+        self.integrator_options: dict[str, Any] = {}
         self._out_maps: dict[int, ca.Function] = {}
         self.plugin = exp.solver if exp.solver != "auto" else ("cvodes" if dae.is_ode
                                                                  else "idas")
@@ -164,7 +169,8 @@ class Simulator:
         I = self._integrators.get(key)
         if I is None:
             opts: dict[str, Any] = {"reltol": self.exp.rtol, "abstol": self.exp.atol,
-                                    "max_num_steps": self.exp.max_num_steps}
+                                    "max_num_steps": self.exp.max_num_steps,
+                                    **self.integrator_options}
             if self.plugin == "idas":
                 opts["calc_ic"] = True
             I = ca.integrator("segment", self.plugin, self.f, 0.0, list(grid[1:]), opts)
@@ -359,11 +365,14 @@ class Simulator:
             new = ev.action(self._values(need_idx, vals)) or {}
             for n, v in new.items():
                 full = f"{comp.name}.{n}"
-                if full not in self._x_index:
+                if full in self._x_index:
+                    k = self._x_index[full]
+                    state["x"][k] = float(v) / dae.x_nom[k]
+                elif full in self.d_index and self.c.flat.vars[full].kind == "held":
+                    state["d"][self.d_index[full]] = float(v)
+                else:
                     raise ValueError(f"event {ev.name} of {comp.name} sets '{n}', which is "
-                                     "not a state of the model")
-                k = self._x_index[full]
-                state["x"][k] = float(v) / dae.x_nom[k]
+                                     "neither a state nor a held value of the model")
 
     def _consistent_algebraics(self, x: np.ndarray, z: np.ndarray, p: np.ndarray,
                                d: np.ndarray, s0: float, t0: float) -> np.ndarray:
@@ -373,7 +382,7 @@ class Simulator:
         zs = ca.MX.sym("z", len(dae.z))
         extra = [1.0, 0.0] if crank else [t0, 1.0]
         pp = np.concatenate([p, d, extra, dae.x_nom, dae.z_nom])
-        G = ca.Function("G", [zs], [self.f(0.0, x, zs, pp, ca.DM(0, 1))[1]])
+        G = ca.Function("G", [zs], [self.f(0.0, self._dyn_part(x), zs, pp, ca.DM(0, 1))[1]])
         for plugin, opts in (("newton", {"max_iter": 500}),
                              ("kinsol", {"strategy": "linesearch", "max_iter": 500})):
             try:
@@ -396,15 +405,39 @@ class Simulator:
         I = self.integrator(grid)
         pp = np.concatenate([p, state["d"], extra, self.dae.x_nom, self.dae.z_nom])
         try:
-            r = I(x0=state["x"], z0=state["z"], p=pp)
+            r = I(x0=self._dyn_part(state["x"]), z0=state["z"], p=pp)
         except RuntimeError as exc:
             raise self._failure(state, p, cur, b, t_cur, exc) from None
-        xs = np.array(r["xf"]).reshape(len(state["x"]), -1)
+        xs = self._full_states(state["x"], r)
         zs = (np.array(r["zf"]).reshape(len(state["z"]), -1) if len(state["z"])
               else np.zeros((0, xs.shape[1])))
         if not np.all(np.isfinite(xs)):
             raise self._failure(state, p, cur, b, t_cur, RuntimeError("non-finite state"))
         return xs, zs
+
+    def _dyn_part(self, xfull: np.ndarray) -> np.ndarray:
+        """The integrator's states: the full vector without the quadratures."""
+        nx = len(self.dae.x)
+        if nx == 0:
+            return xfull
+        return np.concatenate([xfull[self.dyn], xfull[nx:]])
+
+    def _full_states(self, xfull: np.ndarray, r: dict[str, Any]) -> np.ndarray:
+        """All states at the grid points from an integrator result: dynamic states and
+        time from xf, quadratures as their start value plus qf."""
+        nx, nd = len(self.dae.x), len(self.dyn)
+        xd = np.array(r["xf"])
+        n = xd.shape[1] if xd.ndim == 2 else 1
+        xd = xd.reshape(-1, n)
+        if nx == 0:
+            return xd
+        xs = np.empty((len(xfull), n))
+        xs[self.dyn] = xd[:nd]
+        xs[nx:] = xd[nd:]
+        if self.quad:
+            qf = np.array(r["qf"]).reshape(len(self.quad), n)
+            xs[self.quad] = xfull[self.quad][:, None] + qf
+        return xs
 
     def _failure(self, state: dict[str, np.ndarray], p: np.ndarray, cur: float, b: float,
                  t_cur: float, exc: Exception) -> SimulationError:
@@ -418,9 +451,9 @@ class Simulator:
             I = self.integrator(np.array([0.0, 1.0]))
             extra = [mid - lo, 0.0] if crank else [lo, mid - lo]
             try:
-                r = I(x0=x, z0=z, p=np.concatenate([p, state["d"], extra, dae.x_nom,
-                                                    dae.z_nom]))
-                xm = np.array(r["xf"]).ravel()
+                r = I(x0=self._dyn_part(x), z0=z, p=np.concatenate([p, state["d"], extra,
+                                                                     dae.x_nom, dae.z_nom]))
+                xm = self._full_states(x, r)[:, -1]
                 if not np.all(np.isfinite(xm)):
                     raise RuntimeError("non-finite")
                 x, z = xm, np.array(r["zf"]).ravel()
@@ -453,8 +486,12 @@ class Simulator:
         dae = self.dae
         try:
             extra = [hi - lo, 0.0] if self.exp.domain == "crank" else [lo, hi - lo]
-            r = self.f(0.0, x, z, np.concatenate([p, d, extra, dae.x_nom, dae.z_nom]), [])
-            dx = np.array(r[0]).ravel()[:len(dae.x)]
+            r = self.f(0.0, self._dyn_part(x), z,
+                       np.concatenate([p, d, extra, dae.x_nom, dae.z_nom]), [])
+            dx = np.zeros(len(dae.x))
+            dx[self.dyn] = np.array(r[0]).ravel()[:len(self.dyn)]
+            if self.quad:
+                dx[self.quad] = np.array(r[2]).ravel()
             xs = x[:len(dae.x)] * dae.x_nom
         except RuntimeError:
             return ""

@@ -35,7 +35,7 @@ from cdasys.components.base import (
 )
 from cdasys.solver.flatten import Connection
 
-from .netlist import ComponentSpec, ConnectionSpec, Expanded, did_you_mean
+from .netlist import ComponentSpec, Expanded, did_you_mean
 from .yamlio import NetlistError
 
 _PORT = re.compile(r"^([A-Za-z_]\w*)(?:\[(\d+)\])?$")
@@ -279,7 +279,8 @@ def build_graph(ex: Expanded) -> tuple[nx.MultiGraph, dict[str, Component], list
                                        did_you_mean(port, set(allp)),
                                        f"its ports: {', '.join(allp)}"])))
             decl = allp[port]
-            is_array = isinstance(decl, Port) and decl.size is not None
+            is_array = (isinstance(decl, Port) and decl.size is not None) or (
+                isinstance(decl, (RealInput, RealOutput)) and decl.size > 1)
             if is_array and idx is None:
                 raise NetlistError(f"'{r}': {port} is an array of ports; write {port}[1], "
                                    f"{port}[2], ...", c.where)
@@ -288,6 +289,8 @@ def build_graph(ex: Expanded) -> tuple[nx.MultiGraph, dict[str, Component], list
             if idx is not None:
                 if idx < 1:
                     raise NetlistError(f"'{r}': port arrays count from 1", c.where)
+                if isinstance(decl, (RealInput, RealOutput)) and idx > decl.size:
+                    raise NetlistError(f"'{r}': {port} has {decl.size} elements", c.where)
                 key = (comp, port)
                 max_index[key] = max(max_index.get(key, 0), idx)
             refs.append(PortRef(comp, port, idx, decl))
@@ -339,9 +342,11 @@ def build_graph(ex: Expanded) -> tuple[nx.MultiGraph, dict[str, Component], list
     # unconnected ports that need a connection
     for path, comp in comps.items():
         for k, d in comp.port_decls().items():
-            n = comp.port_size(k)
+            sig_vec = isinstance(d, (RealInput, RealOutput)) and d.size > 1
+            n = d.size if sig_vec else comp.port_size(k)
             for i in range(1, n + 1):
-                pp = f"{path}.{k}[{i}]" if comp.is_port_array(k) else f"{path}.{k}"
+                pp = f"{path}.{k}[{i}]" if (comp.is_port_array(k) or sig_vec) else \
+                    f"{path}.{k}"
                 if pp not in used and not getattr(d, "optional", False):
                     kind = _port_kind(d)
                     raise NetlistError(f"port {pp} ({kind}) is not connected",
@@ -358,9 +363,3 @@ def build_graph(ex: Expanded) -> tuple[nx.MultiGraph, dict[str, Component], list
              for refs, c in zip(refs_all, ex.connections)]
     return g, comps, conns
 
-
-def _unused(_: Any) -> None:  # keep linters quiet about imported names used in typing
-    return None
-
-
-_ = (RealInput, RealOutput, ConnectionSpec)

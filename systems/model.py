@@ -170,6 +170,9 @@ class Model:
             if not exp.crank:
                 raise NetlistError("experiment.crank must name the crank angle variable "
                                    "(e.g. crank.phi)", str(self.path))
+            al = comp.flat.aliases.get(exp.crank)
+            if al is not None and al[0] > 0:
+                exp.crank = al[1]  # the state that the crank angle is an alias of
             if exp.crank not in comp.dae.x:
                 raise NetlistError(f"experiment.crank '{exp.crank}' is not a state of the "
                                    "model", str(self.path),

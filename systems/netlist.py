@@ -342,6 +342,12 @@ class Overrides:
             return self.values[name]
         return None
 
+    def matching(self, path: str) -> list[str]:
+        """Parameter names set for the component `path` (path.name, name without dots)."""
+        pre = path + "."
+        return [k[len(pre):] for k in self.values
+                if k.startswith(pre) and "." not in k[len(pre):]]
+
     def check_all_used(self) -> None:
         for k, (v, w) in self.values.items():
             if k not in self.used and not k.startswith("experiment."):
@@ -390,7 +396,9 @@ def expand(doc: LDict, overrides: Overrides | None = None, prefix: str = "",
     subsystems = doc.get("subsystems") or {}
     libraries: list[tuple[Path, str]] = []
     for j, lib in enumerate(doc.get("library") or []):
-        libraries.append((here / str(lib), _item_where(doc["library"], j)))
+        w = _item_where(doc["library"], j)
+        f = w.rsplit(":", 1)[0]
+        libraries.append(((Path(f).parent if f not in ("?", "") else here) / str(lib), w))
     comps = doc.get("components") or {}
     out = Expanded({}, [], {}, env, libraries)
     inner: dict[str, Expanded] = {}
@@ -425,7 +433,10 @@ def expand(doc: LDict, overrides: Overrides | None = None, prefix: str = "",
             if k.startswith(name + "."):
                 s_here[k[len(name) + 1:]] = v
         if tname in subsystems:
-            sub_file = here / str(subsystems[tname])
+            # relative to the file that declares the subsystem (a base of an overlay)
+            decl_file = _where(subsystems, tname).rsplit(":", 1)[0]
+            decl_dir = Path(decl_file).parent if decl_file not in ("?", "") else here
+            sub_file = decl_dir / str(subsystems[tname])
             if not sub_file.exists():
                 raise NetlistError(f"subsystem {tname}: no such file {subsystems[tname]}",
                                    _where(subsystems, tname))
@@ -448,6 +459,10 @@ def expand(doc: LDict, overrides: Overrides | None = None, prefix: str = "",
                     raise NetlistError(f"'{k}': {name} is a component, not a subsystem", v[1])
                 o = overrides.take(f"{path}.{k}")
                 cs.params[k] = o if o is not None else v
+            # overrides of parameters the netlist leaves at their defaults
+            for k in overrides.matching(path):
+                if k not in cs.params:
+                    cs.params[k] = overrides.take(f"{path}.{k}")  # type: ignore[assignment]
             cs.start = s_here
             out.components[path] = cs
 

@@ -1,0 +1,11 @@
+"""Engine domain: cylinder with the SI turbulent flame model, poppet valves with VVT,
+throttle, commanded valves, Chen-Flynn friction, cycle monitor and engine control, and
+the combustion analysis of pressure traces."""
+
+from .control import CycleMonitor, EngineControl
+from .crank import ChenFlynnFriction
+from .cylinder import Cylinder
+from .valves import CommandedValve, PoppetValve, Throttle
+
+__all__ = ["Cylinder", "PoppetValve", "Throttle", "CommandedValve", "ChenFlynnFriction",
+           "CycleMonitor", "EngineControl"]

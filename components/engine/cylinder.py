@@ -1,0 +1,447 @@
+"""The cylinder of an SI engine: slider-crank volume, two-zone thermodynamics, the SI
+turbulent flame model, Woschni heat transfer, direct injection and deactivation."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .. import fn
+from ..base import (
+    Component,
+    CrankEvent,
+    Flange,
+    FluidPort,
+    Held,
+    Parameter,
+    Port,
+    RealInput,
+    RealOutput,
+    Variable,
+    der,
+    eq,
+    inStream,
+)
+from ..fluid.media import MEDIA_NAMES, _k, medium
+from ..fluid.thermo import AFR_STOICH, H_VAP_FUEL
+from ..fluid.vessels import actual_stream
+from . import flame
+from . import geometry as geo
+
+FOUR_PI = 4.0 * math.pi
+
+
+class Cylinder(Component):
+    """One cylinder of a four-stroke SI engine with direct injection.
+
+    Geometry (slider crank, `geometry.py`): V = V_c + A_p s(theta), theta = flange.phi -
+    theta_tdc the local crank angle (0 at this cylinder's firing TDC).
+
+    Thermodynamics: two zones at one pressure p, unburned (u: fresh charge, fuel vapour,
+    residual and EGR) and burned (b: what the flame burned this cycle), ideal gases with
+    NASA-7 properties (`fluid/thermo.py`). States: total masses of air, fuel and burned
+    gas (m_a, m_f, m_bg), p, T_u, T_b, and the flame's entrained and burned masses M_e, M_b.
+    With m_u = m - M_b, V_u = m_u R_u T_u / p, V_b = M_b R_b T_b / p::
+
+        V dp/dt + p dV/dt = R_u (dm_u/dt T_u + m_u dT_u/dt) + T_u m_u dR_u/dt
+                            + R_b (dM_b/dt T_b + M_b dT_b/dt)          (ideal gas law)
+        m_u cp_u dT_u/dt - V_u dp/dt = Q_u + sum_in m_j (h_j - h(T_u, X_j))
+                                       + m_inj (h_inj - h_fuel(T_u))    (unburned zone)
+        M_b cp_b dT_b/dt - V_b dp/dt = Q_b + dM_b/dt (h_u - h_b)        (burned zone)
+
+    the first laws of the zones in enthalpy form (dX/dt of the burned zone neglected: its
+    composition is that of the products of the unburned mixture). Burning converts fuel
+    and air to burned gas at the stoichiometric ratio (lean or stoichiometric mixtures).
+    Outside combustion M_b = 0 and the unburned zone is the whole charge (one zone). A
+    tiny mass m_eps keeps an empty zone's equation regular; the zones exchange a heat
+    m_eps cp (T_u - T_b)/tau_eps, which conserves energy.
+
+    Combustion (paper Eqs. 1-7, `flame.py`): at the spark (an event at theta =
+    -spark_advance) a kernel of radius R_kernel is burned adiabatically at constant volume;
+    then dM_e/dt = rho_u A_e (S_T + S_L), dM_b/dt = (M_e - M_b)/tau_b with the flame front a
+    sphere at the spark plug clipped by liner and piston. At theta_merge (after combustion,
+    before the exhaust valve opens) the zones are mixed at constant energy (an event).
+
+    Turbulence: u' = C_u S_p (rho_u/rho_s)^(1/3), L_i = C_L h_s (rho_s/rho_u)^(1/3), with
+    S_p the mean piston speed and (rho_s, h_s) density and chamber height at the spark:
+    Heywood (1988) Sec. 8.2 gives u' ~ S_p/2 at TDC and L_i ~ 0.2 of the clearance height;
+    the density exponents are rapid distortion of the eddies (Wong and Hoult, SAE 790357).
+    Re_t = rho_u u' L_i / mu_u (Sutherland viscosity of air).
+
+    Heat transfer (Woschni 1967, in the SI form of Heywood 1988 Eq. 12.19)::
+
+        h = C_w B^-0.2 p[kPa]^0.8 T^-0.55 w^0.8,  w = C1 S_p + C2 V_d T_s/(p_s V_s) (p - p_mot)
+
+    C1 = 6.18 in gas exchange (theta_EVO..theta_IVC), 2.28 otherwise; C2 = 3.24e-3 m/(s K)
+    during combustion and expansion; p_mot = p_s (V_s/V)^1.32 from the state at the spark;
+    walls at T_wall; area = head + piston + liner; split between zones by volume.
+
+    Direct injection: m_fuel (an input, per cycle) as liquid over inj_duration from SOI,
+    with the rate m_fuel/dur (1 - cos(2 pi (theta - SOI)/dur)) per crank angle, so the
+    injected mass is exactly m_fuel; it evaporates at once, taking its heat of
+    vaporisation from the charge (h_inj = h_fuel(T_fuel) - H_vap).
+
+    Crank torque: flange.tau = -((p - p_cc) dV/dtheta - m_rec omega^2 s' s''), gas force
+    by virtual work and the inertia of the reciprocating mass (its omega-dot term, a
+    small variable inertia, is left out; put its mean m_rec r^2/2 in the crank inertia).
+
+    Deactivated (deac = 1): no fuel and no spark; the gas is still compressed and expanded.
+
+    Accounts (integrals, for energy and mass balances and cycle results): W = integral
+    p dV, Q_w = integral of the wall heat into the gas, H_in = integral of the enthalpy
+    flowing in (ports and injection), m_air_in (air through the intake port), m_inj.
+    """
+
+    # geometry
+    B = Parameter("m", 0.072, "bore", min=0.0, min_inclusive=False)
+    S = Parameter("m", 0.097, "stroke", min=0.0, min_inclusive=False)
+    l_rod = Parameter("m", 0.1522, "connecting rod length", min=0.0, min_inclusive=False)
+    CR = Parameter("1", 12.0, "compression ratio", min=1.0, min_inclusive=False)
+    theta_tdc = Parameter("rad", 0.0, "crank angle of this cylinder's firing TDC")
+    p_cc = Parameter("Pa", 1e5, "crankcase pressure")
+    m_rec = Parameter("kg", 0.35, "reciprocating mass (piston, pin, 1/3 of the rod)", min=0.0)
+    # initial state
+    p_start = Parameter("Pa", 1e5, "initial pressure", min=0.0, min_inclusive=False)
+    T_start = Parameter("K", 320.0, "initial temperature", min=0.0, min_inclusive=False)
+    Xi_start = Parameter("1", [0.0, 0.05], "initial (fuel, burned gas) mass fractions",
+                         kind="array", structural=True)
+    phi_start = Parameter("rad", 0.0, "crank angle at the start of the run",
+                          structural=True)
+    medium = Parameter(kind="str", default="engine_gas", choices=MEDIA_NAMES,
+                       description="gas medium")
+    # heat transfer
+    heat_transfer = Parameter(kind="bool", default=True, description="Woschni heat transfer")
+    T_wall = Parameter("K", 450.0, "mean wall temperature", min=0.0, min_inclusive=False)
+    head_area_factor = Parameter("1", 1.1, "head area / bore area", min=1.0)
+    C_w = Parameter("1", 3.26, "Woschni constant (SI units, Heywood 1988 Eq. 12.19)")
+    C1_gx = Parameter("1", 6.18, "Woschni C1 in gas exchange")
+    C1_cc = Parameter("1", 2.28, "Woschni C1 in compression, combustion, expansion")
+    C2 = Parameter("m/(s*K)", 3.24e-3, "Woschni C2 during combustion")
+    theta_EVO = Parameter("rad", math.radians(130.0), "exhaust opening (local), for C1")
+    theta_IVC = Parameter("rad", math.radians(590.0), "intake closing (local), for C1")
+    # combustion
+    C_DE = Parameter("1", 1.0, "dilution effect multiplier", min=0.0)
+    C_FKG = Parameter("1", 1.0, "flame kernel growth multiplier", min=0.0)
+    C_TFS = Parameter("1", 1.0, "turbulent flame speed multiplier", min=0.0)
+    C_TLS = Parameter("1", 1.0, "Taylor length scale multiplier", min=0.0,
+                      min_inclusive=False)
+    C_u = Parameter("1", 0.5, "u' / mean piston speed at the spark (Heywood 1988 Sec. 8.2)",
+                    min=0.0, min_inclusive=False)
+    C_L = Parameter("1", 0.2, "integral length / chamber height at the spark", min=0.0,
+                    min_inclusive=False)
+    R_kernel = Parameter("m", 1.0e-3, "radius of the flame kernel at the spark",
+                         min=0.0, min_inclusive=False)
+    theta_merge = Parameter("rad", math.radians(120.0),
+                            "local angle where the zones are mixed (before EVO)")
+    # injection
+    SOI = Parameter("rad", math.radians(420.0), "start of injection (local, 0..720 deg)")
+    inj_duration = Parameter("rad", math.radians(30.0), "injection duration",
+                             min=0.0, min_inclusive=False)
+    T_fuel = Parameter("K", 300.0, "fuel temperature", min=0.0, min_inclusive=False)
+    m_eps = Parameter("kg", 1e-12, "mass that keeps an empty zone regular", min=0.0,
+                      min_inclusive=False)
+    tau_eps = Parameter("s", 1e-4, "time constant of the empty-zone heat exchange",
+                        min=0.0, min_inclusive=False)
+
+    # inputs and outputs
+    spark_advance = RealInput("rad", "spark advance before firing TDC", default=0.0)
+    m_fuel = RealInput("kg", "fuel mass injected per cycle", default=0.0)
+    deac = RealInput("1", "1: deactivated (no fuel, no spark)", default=0.0)
+    p_cyl = RealOutput("Pa", "cylinder pressure (sensor)")
+    air_inducted = RealOutput("kg", "air through the intake port since the start")
+    fuel_injected = RealOutput("kg", "fuel injected since the start")
+    intake = Port(FluidPort, "intake valve side")
+    exhaust = Port(FluidPort, "exhaust valve side")
+    flange = Port(Flange, "crank pin (to the crankshaft)", optional=False)
+
+    # states
+    m_a = Variable("kg", description="mass of air", nominal=1e-4)
+    m_f = Variable("kg", description="mass of fuel vapour", nominal=1e-5)
+    m_bg = Variable("kg", description="mass of burned gas", nominal=1e-4)
+    p = Variable("Pa", 1e5, "pressure", nominal=1e6)
+    T_u = Variable("K", 320.0, "unburned-zone temperature", nominal=500.0)
+    T_b = Variable("K", 320.0, "burned-zone temperature", nominal=1500.0)
+    M_e = Variable("kg", description="mass entrained by the flame this cycle", nominal=1e-4)
+    M_b = Variable("kg", description="mass burned by the flame this cycle", nominal=1e-4)
+    p_s = Held("Pa", 1e5, "pressure at the spark")
+    V_s = Held("m^3", 4e-5, "volume at the spark")
+    T_s = Held("K", 600.0, "unburned temperature at the spark")
+    ign = Held("1", 0.0, "1 from the spark to the merge of the zones")
+    W = Variable("J", description="work done on the piston, integral of p dV", nominal=100.0)
+    Q_w = Variable("J", description="wall heat into the gas, integral", nominal=100.0)
+    H_in = Variable("J", description="enthalpy flowed in, integral", nominal=100.0)
+    m_air_in = Variable("kg", description="air flowed in through the intake port",
+                        nominal=1e-4)
+    m_inj = Variable("kg", description="fuel injected", nominal=1e-5)
+    # algebraic
+    phi = Variable("rad", description="crank angle")
+    omega = Variable("rad/s", 100.0, "crank speed")
+    theta = Variable("rad", description="local crank angle in [0, 720 deg)")
+    V = Variable("m^3", 4e-5, "volume", nominal=1e-4)
+    T = Variable("K", 320.0, "mean gas temperature, pV/(m R)", nominal=500.0)
+    m = Variable("kg", description="gas mass", nominal=1e-4)
+    x_b = Variable("1", description="burned fraction of the cycle's charge, M_b/m")
+    S_L = Variable("m/s", 0.5, "laminar flame speed")
+    u_prime = Variable("m/s", 1.0, "turbulence intensity")
+    R_f = Variable("m", description="flame radius", nominal=0.01)
+    A_e = Variable("m^2", description="flame front area", nominal=1e-3)
+    burn_rate = Variable("kg/s", description="dM_b/dt", nominal=0.01)
+    h_w = Variable("W/(m^2*K)", 100.0, "Woschni heat transfer coefficient", nominal=500.0)
+    Q_dot = Variable("W", description="wall heat flow into the gas", nominal=1e3)
+    tau = Variable("N*m", description="torque on the crank", nominal=10.0)
+
+    # --------------------------------------------------------------------- set-up
+    def _geom(self) -> tuple[float, float, float, float]:
+        P = self.param
+        return P["B"], P["S"], P["l_rod"], P["CR"]
+
+    def start_values(self) -> dict[str, Any]:
+        P = self.param
+        med = medium(P["medium"])
+        B, S, l, CR = self._geom()
+        th = P["phi_start"] - P["theta_tdc"]
+        V0 = float(geo.volume(th, B, S, l, CR))
+        Xi = np.asarray(P["Xi_start"], dtype=float)
+        m0 = P["p_start"] * V0 / (float(med.R(Xi)) * P["T_start"])
+        return {"m_a": m0 * (1 - Xi[0] - Xi[1]), "m_f": m0 * Xi[0], "m_bg": m0 * Xi[1],
+                "p": P["p_start"], "T_u": P["T_start"], "T_b": P["T_start"],
+                "M_e": 0.0, "M_b": 0.0, "p_s": P["p_start"], "V_s": V0,
+                "T_s": P["T_start"], "ign": 0.0, "V": V0, "T": P["T_start"], "m": m0}
+
+    # --------------------------------------------------------------------- equations
+    def equations(self):
+        med = medium(self.medium)
+        B, S, l, CR = self.B, self.S, self.l_rod, self.CR
+        Ap = geo.piston_area(B)
+        Vd = geo.displacement(B, S)
+        K = _k(self.p, 1.0, "K")
+
+        th = self.phi - self.theta_tdc
+        s1 = geo.piston_velocity_factor(th, S, l)        # ds/dtheta
+        s2 = geo.piston_acceleration_factor(th, S, l)    # d2s/dtheta2
+        dVdt = Ap * s1 * self.omega
+        Sp = S * self.omega / fn.pi                      # mean piston speed
+        eps = self.m_eps
+
+        # zones and compositions
+        m_u = self.m - self.M_b
+        m_up = fn.fmax(m_u, 0 * m_u)            # the flame may overshoot m by rounding
+        m_ue = m_up + eps
+        # fuel fraction of the unburned zone, bounded: as that zone empties at the end of
+        # combustion, m_f and m_u both go to zero and their ratio is ill-conditioned
+        f_u = fn.clip(self.m_f / m_ue, 0.0, 0.25)
+        a_u = (self.m_a + AFR_STOICH * f_u * self.M_b) / self.m
+        b_u = (self.m_bg - (1.0 + AFR_STOICH) * f_u * self.M_b) / self.m
+        Xu = fn.vertcat(f_u, b_u)
+        fuel_burned = fn.fmin(f_u, fn.fmax(a_u, 0 * a_u) / AFR_STOICH)  # per unit mass
+        Xp = fn.vertcat(0 * f_u, b_u + (1.0 + AFR_STOICH) * fuel_burned)
+        R_u, R_b = med.R(Xu, K), med.R(Xp, K)
+        cp_u, cp_b = med.cp(self.T_u, Xu), med.cp(self.T_b, Xp)
+        h_u, h_b = med.h(self.T_u, Xu), med.h(self.T_b, Xp)
+        V_u = m_up * R_u * self.T_u / self.p
+        V_b = self.M_b * R_b * self.T_b / self.p
+        Xtot = fn.vertcat(self.m_f / self.m, self.m_bg / self.m)
+        R_mix = med.R(Xtot, K)
+
+        eqs = [
+            eq(self.phi, self.flange.phi),
+            eq(self.omega, der(self.phi)),
+            eq(self.theta, fn.wrap(th, FOUR_PI)),
+            eq(self.V, geo.volume(th, B, S, l, CR)),
+            eq(self.m, self.m_a + self.m_f + self.m_bg),
+            eq(self.T, self.p * self.V / (self.m * R_mix)),
+            eq(self.x_b, self.M_b / self.m),
+        ]
+
+        # ports: flows into the unburned zone
+        dm_a = dm_f = dm_b = 0 * self.m / _k(self.p, 1.0, "s")
+        E_flow = 0 * self.p * dVdt
+        R_flow = 0 * R_u * dm_a
+        H_flow = 0 * self.p * dVdt
+        air_in = None
+        ms = _k(self.p, 1e-6, "kg/s")
+        for port in (self.intake, self.exhaust):
+            mf = port.m_flow
+            Xa = actual_stream(mf, inStream(port.Xi_outflow), Xu, ms)
+            ha = actual_stream(mf, inStream(port.h_outflow), h_u, ms)
+            eqs += [eq(port.p, self.p), eq(port.h_outflow, h_u), eq(port.Xi_outflow, Xu)]
+            dm_f = dm_f + mf * Xa[0]
+            dm_b = dm_b + mf * Xa[1]
+            dm_a = dm_a + mf * (1.0 - Xa[0] - Xa[1])
+            E_flow = E_flow + mf * (ha - med.h(self.T_u, Xa))
+            R_flow = R_flow + mf * (med.R(Xa, K) - R_u)
+            H_flow = H_flow + mf * ha
+            if port is self.intake:
+                air_in = mf * (1.0 - Xa[0] - Xa[1])
+
+        # direct injection
+        tw = self.theta
+        x = (tw - self.SOI) / self.inj_duration
+        window = fn.if_else(x >= 0, fn.if_else(x <= 1, 1.0 - fn.cos(2 * fn.pi * x), 0 * x),
+                            0 * x)
+        m_inj_rate = self.m_fuel * (1.0 - self.deac) * self.omega / self.inj_duration * window
+        h_inj = med.h_lumps(self.T_fuel)[1] - _k(self.p, H_VAP_FUEL, "J/kg")
+        h_fu = med.h_lumps(self.T_u)[1]
+        R_fuel = _k(self.p, med.R_lumps[1], "J/(kg*K)")
+
+        # flame
+        rho_u = self.p / (R_u * self.T_u)
+        V_f = V_b + (self.M_e - self.M_b) / rho_u
+        h_ch = geo.chamber_height(self.V, B)
+        R_f = flame.flame_radius(V_f, B / 2.0, h_ch)
+        A_e = flame.sphere_area(R_f, B / 2.0, h_ch)
+        rho_s = self.p_s / (R_u * self.T_s)
+        u_p = self.C_u * Sp * (rho_u / rho_s) ** (1.0 / 3.0)
+        L_i = self.C_L * geo.chamber_height(self.V_s, B) * (rho_s / rho_u) ** (1.0 / 3.0)
+        Re_t = rho_u * u_p * L_i / flame.viscosity_air(self.T_u)
+        phi_eq = AFR_STOICH * f_u / fn.fmax(a_u, 1e-6 + 0 * a_u)
+        # the Metghalchi-Keck fit holds for phi 0.8-1.5 and turns negative below 0.52:
+        # clamp phi to 0.7-1.6 and keep S_L above 1 cm/s (a lean limit, not a flame model)
+        phi_c = fn.clip(phi_eq, 0.7, 1.6)
+        S_L = fn.fmax(flame.laminar_speed(phi_c, self.T_u, self.p, b_u, self.C_DE),
+                      _k(self.p, 0.01, "m/s"))
+        S_T = flame.turbulent_speed(u_p, R_f, L_i, self.C_TFS, self.C_FKG)
+        lam = flame.taylor_microscale(L_i, Re_t, self.C_TLS)
+        tau_b = lam / S_L
+        left = fn.clip((self.m - self.M_e) / (0.01 * self.m), 0.0, 1.0)
+        eqs += [
+            eq(self.S_L, S_L), eq(self.u_prime, u_p), eq(self.R_f, R_f), eq(self.A_e, A_e),
+            eq(der(self.M_e), self.ign * rho_u * self.A_e * (S_T + self.S_L) * left,
+               "entrainment (1)"),
+            eq(self.burn_rate, self.ign * (self.M_e - self.M_b) / tau_b, "burn-up (2)"),
+            eq(der(self.M_b), self.burn_rate),
+        ]
+        conv = self.burn_rate * fuel_burned          # fuel converted per second
+
+        # composition
+        eqs += [
+            eq(der(self.m_f), dm_f + m_inj_rate - conv, "fuel balance"),
+            eq(der(self.m_a), dm_a - AFR_STOICH * conv, "air balance"),
+            eq(der(self.m_bg), dm_b + (1.0 + AFR_STOICH) * conv, "burned gas balance"),
+        ]
+
+        # wall heat (Woschni)
+        s_gx = fn.step(tw - self.theta_EVO, 0.02) * fn.step(self.theta_IVC - tw, 0.02)
+        C1 = self.C1_cc + (self.C1_gx - self.C1_cc) * s_gx
+        p_mot = self.p_s * (self.V_s / self.V) ** 1.32
+        burning = self.M_b / (self.M_b + 1e-3 * self.m)
+        w = C1 * Sp + burning * self.C2 * Vd * self.T_s / (self.p_s * self.V_s) * fn.pos(
+            self.p - p_mot, _k(self.p, 1e3, "Pa"))
+        w = w + _k(self.p, 1e-3, "m/s")
+        wall = fn.pi * B * B / 4.0 * (1.0 + self.head_area_factor) + fn.pi * B * h_ch
+        if self.heat_transfer:
+            h_wo = (self.C_w * _k(self.p, 1.0, "W/(m^2*K)") * (B / _k(B, 1.0, "m")) ** -0.2
+                    * (self.p / _k(self.p, 1e3, "Pa")) ** 0.8 * (self.T / K) ** -0.55
+                    * (w / _k(self.p, 1.0, "m/s")) ** 0.8)
+        else:
+            h_wo = 0 * _k(self.p, 1.0, "W/(m^2*K)")
+        Q_u = self.h_w * wall * (V_u / self.V) * (self.T_wall - self.T_u)
+        Q_b = self.h_w * wall * (V_b / self.V) * (self.T_wall - self.T_b)
+        q_x = eps * cp_u * (self.T_b - self.T_u) / self.tau_eps   # empty-zone exchange
+        eqs += [eq(self.h_w, h_wo), eq(self.Q_dot, Q_u + Q_b)]
+
+        # zones: gas law (differentiated), unburned and burned energy
+        dm_u = dm_a + dm_f + dm_b + m_inj_rate - self.burn_rate
+        eqs += [
+            eq(self.V * der(self.p) + self.p * dVdt,
+               R_u * (dm_u * self.T_u + m_up * der(self.T_u))
+               + self.T_u * (R_flow + m_inj_rate * (R_fuel - R_u))
+               + R_b * (self.burn_rate * self.T_b + self.M_b * der(self.T_b)),
+               "ideal gas law, differentiated"),
+            eq(m_ue * cp_u * der(self.T_u) - V_u * der(self.p),
+               Q_u + E_flow + m_inj_rate * (h_inj - h_fu) + q_x, "unburned zone energy"),
+            eq((self.M_b + eps) * cp_b * der(self.T_b) - V_b * der(self.p),
+               Q_b + self.burn_rate * (h_u - h_b) - q_x, "burned zone energy"),
+        ]
+
+        # crank torque and held / accounting states
+        eqs += [
+            eq(self.tau, (self.p - self.p_cc) * Ap * s1 - self.m_rec * self.omega ** 2 * s1 * s2,
+               "crank torque: virtual work and reciprocating inertia"),
+            eq(self.flange.tau, -self.tau),
+            eq(der(self.W), self.p * dVdt),
+            eq(der(self.Q_w), self.Q_dot),
+            eq(der(self.H_in), H_flow + m_inj_rate * h_inj),
+            eq(der(self.m_air_in), air_in),
+            eq(der(self.m_inj), m_inj_rate),
+            eq(self.p_cyl, self.p),
+            eq(self.air_inducted, self.m_air_in),
+            eq(self.fuel_injected, self.m_inj),
+        ]
+        return eqs
+
+    # --------------------------------------------------------------------- events
+    def crank_events(self) -> list[CrankEvent]:
+        tdc = float(self.param["theta_tdc"])
+        merge = float(self.param["theta_merge"])
+        needs = ("spark_advance", "deac", "m_a", "m_f", "m_bg", "p", "T_u", "T_b", "M_b",
+                 "M_e", "V", "m", "ign")
+        return [
+            CrankEvent("spark", lambda v: tdc - v["spark_advance"], self._spark, needs),
+            CrankEvent("merge", lambda v: tdc + merge, self._merge, needs),
+        ]
+
+    def _zone_state(self, v: dict[str, float]) -> dict[str, Any]:
+        m = v["m_a"] + v["m_f"] + v["m_bg"]
+        M_b = v["M_b"]
+        m_u = max(m - M_b, 0.0)
+        f_u = min(max(v["m_f"] / (m_u + self.param["m_eps"]), 0.0), 0.25)
+        a_u = (v["m_a"] + AFR_STOICH * f_u * M_b) / m
+        b_u = (v["m_bg"] - (1 + AFR_STOICH) * f_u * M_b) / m
+        fb = min(f_u, max(a_u, 0.0) / AFR_STOICH)
+        return {"m": m, "m_u": m_u, "f_u": f_u, "a_u": a_u, "b_u": b_u, "fuel_burned": fb,
+                "Xu": np.array([f_u, b_u]), "Xp": np.array([0.0, b_u + (1 + AFR_STOICH) * fb])}
+
+    def _spark(self, v: dict[str, float]) -> dict[str, float]:
+        """Ignite: burn a kernel of radius R_kernel adiabatically at constant volume."""
+        if v["deac"] > 0.5 or v["ign"] > 0.5:
+            return {}
+        med = medium(self.param["medium"])
+        z = self._zone_state(v)
+        if z["fuel_burned"] < 1e-4:           # nothing to burn (motored or too lean)
+            return {}
+        T_u = v["T_u"]
+        u_target = float(med.u(T_u, z["Xu"]))
+        T_b = _solve_T(lambda T: float(med.u(T, z["Xp"])) - u_target,
+                       lambda T: float(med.cv(T, z["Xp"])), 2200.0)
+        B = self.param["B"]
+        h = v["V"] / (math.pi * B * B / 4)
+        V_k = float(flame.sphere_volume(self.param["R_kernel"], B / 2, h))
+        R_b = float(med.R(z["Xp"]))
+        R_u = float(med.R(z["Xu"]))
+        # kernel mass from the constant-volume split of the charge
+        M_k = v["p"] * V_k / (R_b * T_b)
+        M_k = min(M_k, 0.01 * z["m"])
+        conv = M_k * z["fuel_burned"]
+        m_u = z["m"] - M_k
+        p_new = (m_u * R_u * T_u + M_k * R_b * T_b) / v["V"]
+        return {"M_e": M_k, "M_b": M_k, "T_b": T_b, "p": p_new, "ign": 1.0,
+                "m_f": v["m_f"] - conv, "m_a": v["m_a"] - AFR_STOICH * conv,
+                "m_bg": v["m_bg"] + (1 + AFR_STOICH) * conv,
+                "p_s": v["p"], "V_s": v["V"], "T_s": T_u}
+
+    def _merge(self, v: dict[str, float]) -> dict[str, float]:
+        """Mix the zones at constant internal energy: one zone again."""
+        if v["ign"] < 0.5:
+            return {}
+        med = medium(self.param["medium"])
+        z = self._zone_state(v)
+        U = z["m_u"] * float(med.u(v["T_u"], z["Xu"])) + v["M_b"] * float(
+            med.u(v["T_b"], z["Xp"]))
+        Xt = np.array([v["m_f"], v["m_bg"]]) / z["m"]
+        T = _solve_T(lambda t: z["m"] * float(med.u(t, Xt)) - U,
+                     lambda t: z["m"] * float(med.cv(t, Xt)), v["T_b"])
+        p_new = z["m"] * float(med.R(Xt)) * T / v["V"]
+        return {"M_e": 0.0, "M_b": 0.0, "T_u": T, "T_b": T, "p": p_new, "ign": 0.0}
+
+
+def _solve_T(f: Any, df: Any, T0: float) -> float:
+    T = T0
+    for _ in range(50):
+        step = f(T) / df(T)
+        T -= step
+        if abs(step) < 1e-10 * T:
+            break
+    return T

@@ -1,0 +1,125 @@
+"""Engine valves: poppet valves with cam lift and VVT, the butterfly throttle, and
+commanded valves with a flow area set by a signal."""
+
+from __future__ import annotations
+
+import math
+
+from .. import fn
+from ..base import Flange, Parameter, Port, RealInput, Variable, eq
+from ..fluid.valves import PartialRestriction
+
+#: discharge coefficient against lift/diameter, Cd = Cd_inf x / (x + x_half), x = L/D: a
+#: smooth fit (no kinks for the integrator) of typical poppet-valve data, 0.48 at L/D 0.05,
+#: 0.58 at 0.1, 0.67 at 0.25 (the shape of Heywood 1988 Fig. 6-12; unverified)
+CD_INF, LD_HALF = 0.744, 0.0275
+
+
+class PoppetValve(PartialRestriction):
+    """Intake or exhaust poppet valves of one cylinder, driven by a cam on the crank.
+
+    Lift (a harmonic cam) over the local crank angle theta = flange.phi - theta_tdc,
+    shifted by the VVT phase (advance positive)::
+
+        x = (theta - theta_open + vvt) / duration  (wrapped to one cycle)
+        L = L_max (1 - cos(2 pi x)) / 2  for 0 <= x <= 1, else 0
+        CdA = n_valves Cd(L/D) pi D L       (curtain area)
+        m_flow = two_way(CdA, ...)           (isentropic nozzle, both ways)
+
+    Parameters:
+        D [m]: valve (inner seat) diameter; L_max [m]: maximum lift; n_valves = 2
+        theta_open [rad]: opening angle, local (0 = firing TDC of the cylinder, 0..720 deg)
+        duration [rad]: crank angle from opening to closing
+        theta_tdc [rad]: the cylinder's firing TDC on the crank
+        Cd_inf [1] = 0.744, LD_half [1] = 0.0275: Cd = Cd_inf (L/D) / (L/D + LD_half)
+    The flange only reads the crank angle (no valve-train torque).
+    """
+
+    D = Parameter("m", description="valve diameter", min=0.0, min_inclusive=False)
+    L_max = Parameter("m", description="maximum lift", min=0.0, min_inclusive=False)
+    n_valves = Parameter("1", 2.0, "number of valves", min=0.0, min_inclusive=False)
+    theta_open = Parameter("rad", description="opening angle (local, 0..720 deg)")
+    duration = Parameter("rad", description="opening duration in crank angle",
+                         min=0.0, min_inclusive=False)
+    theta_tdc = Parameter("rad", 0.0, "firing TDC of the cylinder on the crank")
+    Cd_inf = Parameter("1", CD_INF, "discharge coefficient at large lift", min=0.0)
+    LD_half = Parameter("1", LD_HALF, "L/D where Cd is Cd_inf/2", min=0.0,
+                        min_inclusive=False)
+    vvt = RealInput("rad", "cam phase, advance positive", default=0.0)
+    flange = Port(Flange, "cam drive (reads the crank angle)", optional=False)
+    lift = Variable("m", description="valve lift", nominal=1e-3)
+    CdA = Variable("m^2", description="effective flow area", nominal=1e-4)
+
+    def equations(self):
+        th = self.flange.phi - self.theta_tdc - self.theta_open + self.vvt
+        x = fn.wrap(th, 4 * math.pi) / self.duration
+        on = fn.if_else(x <= 1.0, 0.5 * (1.0 - fn.cos(2 * fn.pi * x)), 0 * x)
+        x = self.lift / self.D
+        cd = self.Cd_inf * x / (x + self.LD_half)
+        return [
+            *self.restriction_equations(),
+            eq(self.flange.tau, 0 * self.flange.tau),
+            eq(self.lift, self.L_max * on),
+            eq(self.CdA, self.n_valves * cd * fn.pi * self.D * self.lift),
+            eq(self.m_flow, self.flow(self.CdA)),
+        ]
+
+
+class Throttle(PartialRestriction):
+    """Butterfly throttle: projected open area of a plate in a round bore (Heywood 1988
+    Eq. 7.8, shaft neglected) plus a leakage area, compressible flow both ways::
+
+        A = pi D^2/4 (1 - cos(psi0 + angle) / cos(psi0)) + A_leak
+        m_flow = two_way(Cd A, ...)
+
+    Parameters:
+        D [m]: bore diameter; psi0 [rad] = 5 deg: plate angle when closed
+        Cd [1] = 0.8; A_leak [m^2] = 1 mm^2
+    Input: angle [rad], opening from closed (0 .. 90 deg - psi0)
+    """
+
+    D = Parameter("m", description="throttle bore", min=0.0, min_inclusive=False)
+    psi0 = Parameter("rad", math.radians(5.0), "plate angle when closed")
+    Cd = Parameter("1", 0.8, "discharge coefficient", min=0.0, max=1.0)
+    A_leak = Parameter("m^2", 1e-6, "leakage area when closed", min=0.0)
+    angle = RealInput("rad", "plate opening from closed")
+    A = Variable("m^2", description="open area", nominal=1e-4)
+
+    def equations(self):
+        psi = fn.clip(self.psi0 + self.angle, self.psi0, 0.5 * fn.pi + 0 * self.psi0)
+        A = fn.pi * self.D ** 2 / 4.0 * (1.0 - fn.cos(psi) / fn.cos(self.psi0)) + self.A_leak
+        return [*self.restriction_equations(), eq(self.A, A),
+                eq(self.m_flow, self.flow(self.Cd * self.A))]
+
+
+class CommandedValve(PartialRestriction):
+    """A valve whose opening is commanded, 0 (closed) to 1 (open): the intake manifold
+    valve and the branches of the three-way exhaust valve. The effective area follows a
+    first-order actuator (time constant tau_act) from the command::
+
+        tau_act der(opening) = clip(command, 0, 1) - opening
+        m_flow = two_way(Cd (A_open opening + A_leak), ...)
+
+    Parameters:
+        A_open [m^2]: flow area fully open; Cd [1] = 0.7; A_leak [m^2] = 0.1 mm^2
+        tau_act [s] = 0.05: actuator time constant; opening_start [1] = 1
+    """
+
+    A_open = Parameter("m^2", description="flow area fully open", min=0.0,
+                       min_inclusive=False)
+    Cd = Parameter("1", 0.7, "discharge coefficient", min=0.0, max=1.0)
+    A_leak = Parameter("m^2", 1e-7, "leakage area when closed", min=0.0)
+    tau_act = Parameter("s", 0.05, "actuator time constant", min=0.0, min_inclusive=False)
+    opening_start = Parameter("1", 1.0, "opening at the start", min=0.0, max=1.0)
+    command = RealInput("1", "commanded opening, 0..1")
+    opening = Variable("1", 1.0, "actual opening")
+
+    def start_values(self):
+        return {"opening": self.param["opening_start"]}
+
+    def equations(self):
+        from ..base import der
+        cmd = fn.clip(self.command, 0.0, 1.0)
+        return [*self.restriction_equations(),
+                eq(self.tau_act * der(self.opening), cmd - self.opening),
+                eq(self.m_flow, self.flow(self.Cd * (self.A_open * self.opening + self.A_leak)))]

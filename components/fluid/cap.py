@@ -1,0 +1,20 @@
+"""A closed end for a fluid port."""
+
+from __future__ import annotations
+
+from ..base import Component, FluidPort, Port, eq, inStream
+
+
+class Cap(Component):
+    """Closes a fluid port: no flow; what would leave is what arrives.
+
+    Equations: ``port.m_flow = 0``, ``port.h_outflow = inStream(port.h_outflow)``,
+    ``port.Xi_outflow = inStream(port.Xi_outflow)``
+    """
+
+    port = Port(FluidPort)
+
+    def equations(self):
+        return [eq(self.port.m_flow, 0 * self.port.m_flow),
+                eq(self.port.h_outflow, inStream(self.port.h_outflow)),
+                eq(self.port.Xi_outflow, inStream(self.port.Xi_outflow))]
