@@ -7,9 +7,9 @@ Isentropic nozzle (Heywood, Internal Combustion Engine Fundamentals, 1988, App. 
     pr is clamped at the critical ratio (2/(gamma+1))^(gamma/(gamma-1)): choked flow.
 
 Reverse flow uses the state of the other side, blended smoothly through zero. Near zero
-pressure difference the root is regularised (Psi = g/(g^2 + delta^2)^(1/4) with g = Psi^2; delta = 2 dp_small / p_up),
-so the flow is smooth through zero with a finite slope; the error is below 0.3 % for
-|p_up - p_dn| > 10 dp_small.
+pressure difference the root is regularised (Psi = g/(g^2 + delta^2)^(1/4) with
+g = Psi^2, delta = 2 dp_small / p_up), so the flow is smooth through zero with a finite
+slope; the error is below 0.3 % for |p_up - p_dn| > 10 dp_small.
 """
 
 from __future__ import annotations
