@@ -156,4 +156,4 @@ def test_bad_override(cli, models):
     p = cli("check", str(models / "examples/two_inertias.yaml"), "--set", "J1.K=3 kg*m^2")
     check_error(p, "--set", "J1 (Inertia) has no parameter 'K'", "its parameters: J")
     p = cli("check", str(models / "examples/two_inertias.yaml"), "--set", "J3.J=3 kg*m^2")
-    check_error(p, "--set", "no such parameter", "did you mean 'J1.J'")
+    check_error(p, "--set", "no such parameter", "did you mean 'J2.J'")
