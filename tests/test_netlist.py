@@ -38,7 +38,8 @@ def test_overrides_reach_subsystem_parameters_and_components(models):
 def test_unknown_override_suggests(models):
     with pytest.raises(NetlistError) as e:
         cdasys.load(models / "examples/shaft_line.yaml", {"s1.compliance.cc": "1 N*m/rad"})
-    assert "did you mean 's1.compliance.c'" in str(e.value)
+    assert "s1.compliance (SpringDamper) has no parameter 'cc'" in str(e.value)
+    assert "did you mean 'c'" in str(e.value)
 
 
 def test_overlay_changes_a_base_in_one_place(netlist):
