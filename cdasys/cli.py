@@ -75,8 +75,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"  {c.get('components')} components, {c.get('equations')} equations, "
           f"{c.get('states')} states, {c.get('algebraics')} algebraics; solver {s.get('solver')}")
     if rtf:
-        print(f"  simulated {s['simulated time']['value']:.4g} s in {wall:.3g} s "
-              f"(real-time factor {rtf:.3g})")
+        tim = s.get("timings", {})
+        setup = sum(v["value"] for k, v in tim.items() if k != "simulation")
+        print(f"  simulated {s['simulated time']['value']:.4g} s in "
+              f"{tim.get('simulation', {}).get('value', wall):.3g} s (real-time factor "
+              f"{rtf:.3g}); build and compile {setup:.3g} s")
+    if s.get("stopped by"):
+        print(f"  stopped by {s['stopped by']}")
     report = s.get("report_text")
     if report:
         print(report)

@@ -414,6 +414,7 @@ class PortView:
 REGISTRY: dict[str, type[Component]] = {}
 #: names a component may not declare (attributes and methods of the machinery)
 RESERVED = {"name", "param", "start", "state", "now", "port_sizes", "declarations",
+            "stop_request", "request_stop",
             "abstract", "domain", "equations", "evaluate", "update", "reset",
             "param_decls", "var_decls", "port_decls", "start_values", "time_events",
             "check_parameters", "initial_outputs", "param_unit", "unit_of", "expand_unit",
@@ -617,6 +618,11 @@ class SampledBlock(Component):
     def reset(self) -> None:
         """Forget the controller's memory (called by the simulator before a run)."""
         self.state: dict[str, Any] = {}
+        self.stop_request: str | None = None
+
+    def request_stop(self, reason: str) -> None:
+        """Ask the simulator to end the run after this sample (e.g. a steady state)."""
+        self.stop_request = reason
 
     def initial_outputs(self) -> dict[str, Any]:
         """Output values before the first sample (SI); default: zeros."""

@@ -31,11 +31,14 @@ components:
   shaft: {type: SpringDamper, params: {c: 20000 N*m/rad, d: 30 N*m*s/rad}}
   dyno: {type: ConstantSpeed, params: {w_fixed: $speed}}
   tach: {type: SpeedSensor}
+  map1: {type: PressureSensor}
+  map2: {type: PressureSensor}
   monitor: {type: CycleMonitor, params: {period: 720 deg}}
   ecu:
     type: EngineControl
     params: {period: 720 deg, V_d: 1.58 l, BMEP_target: $bmep, fuel_start: 9 mg,
-             throttle_start: 7 deg}
+             throttle_start: 5.5 deg, stop_when_converged: true,
+             spark_table: [17.5, 14, 23, 20] deg}
 
 connections:
   # air path
@@ -47,6 +50,8 @@ connections:
   - [manifold_valve.port_b, manifold2.ports.1]
   - [manifold2.ports.2, cyl1.intake]
   - [manifold2.ports.3, cyl4.intake]
+  - [manifold1.ports.5, map1.port]
+  - [manifold2.ports.4, map2.port]
   - [valve_cmd.y, manifold_valve.command]
   - [cyl1.exhaust, exhaust.ports.1]
   - [cyl2.exhaust, exhaust.ports.2]
@@ -75,6 +80,8 @@ connections:
   - [cyl3.air, ecu.air.3]
   - [cyl4.air, ecu.air.4]
   - [brake.tau, ecu.torque]
+  - [map2.p, ecu.map.1, ecu.map.4]
+  - [map1.p, ecu.map.2, ecu.map.3]
   - [tach.w, ecu.w, monitor.w]
   - [cyl1.p_cyl, monitor.p.1]
   - [cyl2.p_cyl, monitor.p.2]
@@ -86,7 +93,19 @@ connections:
 experiment:
   domain: crank
   crank: crank.phi
-  cycles: 30
+  cycles: 80
+  compiled: true
   output_angle: 0.5 deg
   rtol: 1e-6
   atol: 1e-8
+  outputs: [cyl*.cyl.p, cyl*.cyl.V, cyl*.cyl.T, cyl*.cyl.x_b, cyl*.valve_*.m_flow, manifold*.p,
+            exhaust.p, throttle.m_flow, brake.tau, crank.w, friction.tau, ecu.*, monitor.*]
+
+report:
+  brake_torque: brake.tau
+  speed: crank.w
+  intake_pressure: [manifold1.p, manifold2.p]
+
+plots:
+  - {title: Intake and exhaust pressures, x: angle, y: [manifold1.p, manifold2.p, exhaust.p], unit: bar, file: manifolds.png}
+  - {title: Throttle loop, x: angle, y: [ecu.BMEP], unit: bar, file: bmep_loop.png}

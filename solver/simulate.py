@@ -156,6 +156,7 @@ class Simulator:
         #: extra options of the CasADi integrator (e.g. {"linear_solver": "csparse"})
         self.integrator_options: dict[str, Any] = {}
         self._out_maps: dict[int, ca.Function] = {}
+        self.run_time = 0.0
         self.plugin = exp.solver if exp.solver != "auto" else ("cvodes" if dae.is_ode
                                                                  else "idas")
         if self.plugin == "cvodes" and not dae.is_ode:
@@ -188,7 +189,15 @@ class Simulator:
 
     # -- the run --------------------------------------------------------------------
     def run(self, on_segment: Callable[[float], None] | None = None) -> Result:
-        """Integrate from start to stop; blocks and events between segments."""
+        """Integrate from start to stop; blocks and events between segments. The wall
+        time of the run (without building and compiling) is kept in `run_time`."""
+        t_wall = _time.perf_counter()
+        try:
+            return self._run(on_segment)
+        finally:
+            self.run_time = _time.perf_counter() - t_wall
+
+    def _run(self, on_segment: Callable[[float], None] | None = None) -> Result:
         dae, exp = self.dae, self.exp
         crank = exp.domain == "crank"
         nx_ = len(dae.x)
@@ -231,6 +240,7 @@ class Simulator:
         fixed.append(s_end)
         self.step_out = step_out
         self.s0 = s0
+        self.stopped_by: str | None = None
         p_out = np.concatenate([p, dae.x_nom, dae.z_nom])
         res_res: list[np.ndarray] = []
         res_s: list[np.ndarray] = []
@@ -293,6 +303,10 @@ class Simulator:
                 self._call_blocks(instants.get(round(b, 12), []), b, t_cur, vals,
                                   res_res, res_s, res_t, last_sample, state)
                 prog.update(cur - s0)
+                stops = [(n, blk.stop_request) for n, blk in self.blocks if blk.stop_request]
+                if stops:
+                    self.stopped_by = f"{stops[0][0]}: {stops[0][1]}"
+                    break
                 if on_segment:
                     on_segment(cur)
         except SimulationError as err:

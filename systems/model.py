@@ -10,7 +10,6 @@
 from __future__ import annotations
 
 import math
-import time as _time
 from pathlib import Path
 from typing import Any
 
@@ -180,6 +179,9 @@ class Model:
             k = comp.dae.x.index(exp.crank)
             if getattr(exp, "cycles", None):
                 exp.stop_angle = float(comp.dae.x0[k]) + exp.cycles * 4 * math.pi
+        from .report import cylinders, engine_outputs
+        if cylinders(self) and exp.outputs != ["*"]:
+            exp.outputs = list(dict.fromkeys(exp.outputs + engine_outputs(self)))
         try:
             return Simulator(comp, exp)
         except (ValueError, CompileError) as exc:
@@ -188,16 +190,19 @@ class Model:
     def simulate(self, **settings: Any) -> Result:
         """Run the experiment (settings as in the netlist's experiment:, with units)."""
         sim = self.simulator(**settings)
-        t0 = _time.perf_counter()
         res = sim.run()
-        wall = _time.perf_counter() - t0
-        res.summary.update(self.run_summary(sim, res, wall))
+        res.summary.update(self.run_summary(sim, res))
         return res
 
-    def run_summary(self, sim: Simulator, res: Result, wall: float) -> dict[str, Any]:
+    def engine_summary(self, res: Result) -> dict[str, Any]:
+        from .report import engine_report
+        return engine_report(self, res)
+
+    def run_summary(self, sim: Simulator, res: Result) -> dict[str, Any]:
         comp = self.compile()
         span = float(res.time[-1] - res.time[0]) if len(res.time) > 1 else 0.0
-        return {
+        wall = sim.run_time
+        out = {
             "model": str(self.path),
             "description": self.description,
             "counts": comp.counts(),
@@ -215,6 +220,10 @@ class Model:
                                  "note": "wall time / simulated time (< 1: faster than "
                                          "real time)"},
         }
+        if getattr(sim, "stopped_by", None):
+            out["stopped by"] = sim.stopped_by
+        out.update(self.engine_summary(res))
+        return out
 
     def graph_copy(self) -> nx.MultiGraph:
         return self.graph.copy()

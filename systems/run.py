@@ -11,8 +11,6 @@ fails, everything computed before the failure is written all the same.
 
 from __future__ import annotations
 
-import time as _time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -24,9 +22,6 @@ from cdasys.solver.results import Result, quantity
 from cdasys.solver.simulate import SimulationError
 
 from .model import Model
-
-#: hooks that add figures to summary.json: f(model, result) -> dict
-SUMMARY_HOOKS: list[Callable[[Model, Result], dict[str, Any]]] = []
 
 
 def new_run_dir(base: Path) -> Path:
@@ -70,6 +65,13 @@ def write_run(model: Model, res: Result, out: Path) -> Path:
             files.append(plot_signals(res, dict(spec), out / fname).name)
         except Exception as exc:  # a plot must never lose the results
             res.summary.setdefault("plot errors", []).append(f"{fname}: {exc}")
+    from .report import engine_plots, write_cylinder_table
+    try:
+        files += engine_plots(model, res, out)
+    except Exception as exc:  # a plot must never lose the results
+        res.summary.setdefault("plot errors", []).append(f"engine plots: {exc}")
+    if res.summary.get("cylinders"):
+        write_cylinder_table(res.summary["cylinders"], out / "cylinders.csv")
     res.summary["plots"] = files
     res.write_summary(out / "summary.json")
     return out
@@ -78,21 +80,18 @@ def write_run(model: Model, res: Result, out: Path) -> Path:
 def run_model(model: Model, out: str | Path | None = None, **settings: Any) -> Result:
     """Simulate and write the run folder (if `out` is given); on a failure the partial
     result is written and the SimulationError re-raised with the folder in `.out`."""
-    t0 = _time.perf_counter()
     sim = model.simulator(**settings)
     try:
         res = sim.run()
     except SimulationError as err:
         if err.result is not None:
             res = err.result
-            res.summary.update(model.run_summary(sim, res, _time.perf_counter() - t0))
+            res.summary.update(model.run_summary(sim, res))
             res.summary["failed"] = str(err)
             if out is not None:
                 err.out = write_run(model, res, Path(out))  # type: ignore[attr-defined]
         raise
-    res.summary.update(model.run_summary(sim, res, _time.perf_counter() - t0))
-    for hook in SUMMARY_HOOKS:
-        res.summary.update(hook(model, res) or {})
+    res.summary.update(model.run_summary(sim, res))
     if out is not None:
         write_run(model, res, Path(out))
     return res

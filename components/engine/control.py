@@ -45,8 +45,10 @@ class EngineControl(SampledBlock):
     """Engine control unit, once per engine cycle (period 720 deg):
 
     - fuelling for a target equivalence ratio: the fuel of each firing cylinder for the
-      next cycle is the air it inducted in the last, / (AFR_s phi_target)
-      (AFR_s of iso-octane with the model's air, `fluid/thermo.py`);
+      next cycle is the air it inducted in the last, scaled by the change of its intake
+      manifold pressure since the start of that cycle (speed-density with a volumetric
+      efficiency learned every cycle), / (AFR_s phi_target) (AFR_s of iso-octane with the
+      model's air, `fluid/thermo.py`);
     - spark advance from a table over speed and BMEP (bilinear, held at the edges);
     - a throttle loop that reaches the target BMEP: the BMEP of the last cycle from the
       mean brake torque, BMEP = 4 pi <T_b> / V_d, and a discrete PI on the throttle angle.
@@ -65,18 +67,26 @@ class EngineControl(SampledBlock):
     throttle_start = Parameter("rad", math.radians(8.0), "throttle angle before the loop")
     throttle_min = Parameter("rad", 0.0, "throttle limit, closed")
     throttle_max = Parameter("rad", math.radians(85.0), "throttle limit, open")
-    Kp = Parameter("rad/Pa", math.radians(0.25) / 1e5, "proportional gain, per Pa of BMEP")
-    Ki = Parameter("rad/Pa", math.radians(0.5) / 1e5, "integral gain per cycle")
+    Kp = Parameter("rad/Pa", math.radians(0.3) / 1e5, "proportional gain, per Pa of BMEP")
+    Ki = Parameter("rad/Pa", math.radians(0.3) / 1e5, "integral gain per cycle")
     spark_speeds = Parameter("rad/s", [104.72, 314.16], "speeds of the spark table",
                              kind="array", structural=True)
     spark_bmeps = Parameter("Pa", [2e5, 8e5], "BMEPs of the spark table", kind="array",
                             structural=True)
-    spark_table = Parameter("rad", [0.45, 0.35, 0.5, 0.4],
+    spark_table = Parameter("rad", [0.305, 0.25, 0.4, 0.35],
                             "spark advance, row per speed (MBT)", kind="array")
     fuel_start = Parameter("kg", 8e-6, "fuel per firing cylinder in the first cycle")
+    stop_when_converged = Parameter(kind="bool", default=False,
+                                    description="end the run at a steady state")
+    bmep_tol = Parameter("Pa", 500.0, "steady state: |BMEP - target| below this")
+    change_tol = Parameter("1", 2e-4, "steady state: relative BMEP change per cycle below")
+    steady_cycles = Parameter(kind="int", default=3,
+                              description="steady state: for this many cycles in a row")
     torque = RealInput("N*m", "brake torque")
     w = RealInput("rad/s", "crank speed")
     air = RealInput("kg", "air inducted by each cylinder since the start", size=4)
+    map = RealInput("Pa", "intake manifold pressure of each cylinder (0: not measured)",
+                    size=4, default=0.0)
     throttle = RealOutput("rad", "throttle angle")
     spark = RealOutput("rad", "spark advance")
     fuel = RealOutput("kg", "fuel per cycle for each cylinder", size=4)
@@ -103,15 +113,23 @@ class EngineControl(SampledBlock):
         air_now = np.asarray(inputs["air"], dtype=float)
         tb = buffers["t"]
         out = {"deac": deac}
+        map_now = np.asarray(inputs.get("map", np.zeros(len(deac))), dtype=float)
         if "air" not in st:            # the first sample: nothing measured yet
             st["air"] = air_now
+            st["map"] = map_now
             st["u"] = float(P["throttle_start"])
             return out
         air = air_now - st["air"]
         st["air"] = air_now
+        if np.all(map_now > 0) and np.all(st["map"] > 0):
+            air = air * map_now / st["map"]       # speed-density correction
+        st["map"] = map_now
         fuel = np.where(deac > 0.5, 0.0, np.maximum(air, 0.0) / (AFR_STOICH * P["phi_target"]))
         span = tb[-1] - tb[0]
-        T_mean = float(np.trapezoid(buffers["torque"], tb) / span)
+        ang = buffers.get("angle")
+        # BMEP is the work per cycle: the torque averaged over crank angle, not time
+        T_mean = float(np.trapezoid(buffers["torque"], ang) / (ang[-1] - ang[0])) \
+            if ang is not None else float(np.trapezoid(buffers["torque"], tb) / span)
         bmep = 4 * math.pi * T_mean / P["V_d"]
         w_mean = float(np.trapezoid(buffers["w"], tb) / span)
         e = P["BMEP_target"] - bmep
@@ -121,4 +139,11 @@ class EngineControl(SampledBlock):
         thr = min(max(u + P["Kp"] * e, P["throttle_min"]), P["throttle_max"])
         out.update({"fuel": fuel, "throttle": thr, "BMEP": bmep,
                     "spark": self._spark(w_mean, P["BMEP_target"])})
+        change = abs(bmep - st.get("bmep", math.inf)) / max(abs(bmep), 1.0)
+        st["bmep"] = bmep
+        steady = abs(e) < P["bmep_tol"] and change < P["change_tol"]
+        st["steady"] = st.get("steady", 0) + 1 if steady else 0
+        if P["stop_when_converged"] and st["steady"] >= P["steady_cycles"]:
+            self.request_stop(f"steady state after cycle {int(round(t / span)) if span else 0}"
+                              f": BMEP {bmep / 1e5:.4f} bar")
         return out

@@ -19,8 +19,9 @@ class ChenFlynnFriction(Component):
     PcylMax (the cycle's peak cylinder pressure) and N (the cycle's mean speed) are
     inputs, held from the last cycle by a CycleMonitor; the torque is a cycle mean
     (paper Eq. 12). The default coefficients are illustrative values for a 1.6 L SI
-    engine, to be calibrated (unverified): 0.4 bar + 0.005 PcylMax + 2e-4 bar/rpm N +
-    5e-8 bar/rpm^2 N^2 (0.75 bar at 1000 rpm and 20 bar peak pressure).
+    engine, to be calibrated (unverified): 0.5 bar + 0.005 PcylMax + 2e-4 bar/rpm N +
+    5e-8 bar/rpm^2 N^2 (0.85 bar at 1000 rpm and 20 bar peak pressure, 1.65 bar at 3000 rpm;
+    the order of Heywood 1988 Fig. 13-12 for small SI engines).
 
     Parameters:
         V_d [m^3]: engine displacement (all cylinders)
@@ -28,7 +29,7 @@ class ChenFlynnFriction(Component):
     """
 
     V_d = Parameter("m^3", description="engine displacement", min=0.0, min_inclusive=False)
-    C0 = Parameter("Pa", 0.4e5, "constant friction MEP")
+    C0 = Parameter("Pa", 0.5e5, "constant friction MEP")
     C1 = Parameter("1", 0.005, "coefficient of the peak cylinder pressure")
     C2 = Parameter("Pa*s/rad", 0.2e5 / (1000 * 2 * math.pi / 60), "coefficient of speed")
     C3 = Parameter("Pa*s^2/rad^2", 0.05e5 / (1000 * 2 * math.pi / 60) ** 2,

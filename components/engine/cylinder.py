@@ -74,9 +74,14 @@ class Cylinder(Component):
 
         h = C_w B^-0.2 p[kPa]^0.8 T^-0.55 w^0.8,  w = C1 S_p + C2 V_d T_s/(p_s V_s) (p - p_mot)
 
-    C1 = 6.18 in gas exchange (theta_EVO..theta_IVC), 2.28 otherwise; C2 = 3.24e-3 m/(s K)
-    during combustion and expansion; p_mot = p_s (V_s/V)^1.32 from the state at the spark;
-    walls at T_wall; area = head + piston + liner; split between zones by volume.
+    C1 = 6.18 in gas exchange (theta_EVO..theta_IVC), 2.28 otherwise (Woschni); C2 during
+    combustion and expansion: default 1.0e-3 m/(s K), lower than Woschni's 3.24e-3, which
+    in this model put the MBT spark at MFB50 = 14 deg ATDC (a spark sweep at 1000 rpm,
+    2 bar), later than the 6-10 deg that SI engines show; with 1.0e-3, MBT is at MFB50 =
+    9.5 deg (benchmarks/mbt_sweep.py). A calibration choice, like the flame multipliers.
+    p_mot = p_s (V_s/V)^1.32 from the state at the spark (for an ideal gas
+    T_r/(p_r V_r) = 1/(m R) is the same at IVC and at the spark); walls at T_wall; area =
+    head + piston + liner; split between the zones by volume.
 
     Direct injection: m_fuel (an input, per cycle) as liquid over inj_duration from SOI,
     with the rate m_fuel/dur (1 - cos(2 pi (theta - SOI)/dur)) per crank angle, so the
@@ -118,7 +123,7 @@ class Cylinder(Component):
     C_w = Parameter("1", 3.26, "Woschni constant (SI units, Heywood 1988 Eq. 12.19)")
     C1_gx = Parameter("1", 6.18, "Woschni C1 in gas exchange")
     C1_cc = Parameter("1", 2.28, "Woschni C1 in compression, combustion, expansion")
-    C2 = Parameter("m/(s*K)", 3.24e-3, "Woschni C2 during combustion")
+    C2 = Parameter("m/(s*K)", 1.0e-3, "Woschni C2 during combustion (see the docstring)")
     theta_EVO = Parameter("rad", math.radians(130.0), "exhaust opening (local), for C1")
     theta_IVC = Parameter("rad", math.radians(590.0), "intake closing (local), for C1")
     # combustion

@@ -1,0 +1,228 @@
+"""Engine results of a run: per-cylinder combustion indices of the last cycle, BMEP,
+BSFC, convergence, and the plots an engine engineer looks at first.
+
+Used for every run whose model holds `Cylinder` components (crank domain). The netlist
+may name, under `report:`, the signals of the engine level::
+
+    report:
+      brake_torque: brake.tau      # torque at the crankshaft output
+      speed: crank.w
+      intake_pressure: [manifold1.p, manifold2.p]
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cdasys.components.engine.analysis import Geometry, analyze_cycle, in_units
+from cdasys.components.engine.cylinder import Cylinder
+from cdasys.solver.results import Result
+
+CYCLE_DEG = 720.0
+
+
+def cylinders(model: Any) -> dict[str, Cylinder]:
+    return {n: c for n, c in model.components.items() if isinstance(c, Cylinder)}
+
+
+def engine_outputs(model: Any) -> list[str]:
+    """Signals the engine report needs (added to the run's outputs)."""
+    names = []
+    for n in cylinders(model):
+        names += [f"{n}.{v}" for v in ("p", "m_inj", "m_air_in", "W", "T_u", "T_b", "x_b",
+                                        "tau")]
+    rep = model.doc.get("report") or {}
+    for k in ("brake_torque", "speed", "intake_pressure"):
+        v = rep.get(k)
+        names += v if isinstance(v, list) else ([v] if v else [])
+    return names
+
+
+def _window(res: Result, start_deg: float, end_deg: float) -> np.ndarray:
+    a = np.degrees(res.angle)
+    return (a >= start_deg - 1e-9) & (a <= end_deg + 1e-9)
+
+
+def _cycle_mean(res: Result, name: str, sel: np.ndarray) -> float:
+    a = res.angle[sel]
+    return float(np.trapezoid(res[name][sel], a) / (a[-1] - a[0]))
+
+
+def engine_report(model: Any, res: Result) -> dict[str, Any]:
+    cyls = cylinders(model)
+    if not cyls or res.angle is None:
+        return {}
+    a_end = float(np.degrees(res.angle[-1]))
+    a_start = float(np.degrees(res.angle[0]))
+    if a_end - a_start < CYCLE_DEG - 1e-6:
+        return {"engine": {"note": "less than one cycle simulated"}}
+    last = _window(res, a_end - CYCLE_DEG, a_end)
+    prev = _window(res, a_end - 2 * CYCLE_DEG, a_end - CYCLE_DEG) if \
+        a_end - a_start >= 2 * CYCLE_DEG - 1e-6 else None
+    out: dict[str, Any] = {}
+    per_cyl: dict[str, Any] = {}
+    imep_change = []
+    fuel = 0.0
+    air = 0.0
+    Vd_total = 0.0
+    for name, c in cyls.items():
+        P = c.param
+        geom = Geometry(P["B"], P["S"], P["l_rod"], P["CR"])
+        Vd_total += geom.Vd
+        if f"{name}.p" not in res:
+            continue
+        th = np.degrees(res.angle[last] - P["theta_tdc"])
+        idx = analyze_cycle(th, res[f"{name}.p"][last], geom)
+        if prev is not None:
+            thp = np.degrees(res.angle[prev] - P["theta_tdc"])
+            ip = analyze_cycle(thp, res[f"{name}.p"][prev], geom)
+            if abs(ip["IMEP_net"]) > 1e3:
+                imep_change.append(abs(idx["IMEP_net"] / ip["IMEP_net"] - 1.0))
+        mf = res[f"{name}.m_inj"][last]
+        ma = res[f"{name}.m_air_in"][last]
+        d_fuel, d_air = float(mf[-1] - mf[0]), float(ma[-1] - ma[0])
+        fuel += d_fuel
+        air += d_air
+        entry = in_units(idx)
+        entry["fuel per cycle"] = {"value": d_fuel * 1e6, "unit": "mg"}
+        entry["air per cycle"] = {"value": d_air * 1e6, "unit": "mg"}
+        per_cyl[name] = entry
+    out["cylinders"] = per_cyl
+    rep = model.doc.get("report") or {}
+    eng: dict[str, Any] = {"fuel per cycle": {"value": fuel * 1e6, "unit": "mg"},
+                           "air per cycle": {"value": air * 1e6, "unit": "mg"},
+                           "displacement": {"value": Vd_total * 1e3, "unit": "l"}}
+    tb = rep.get("brake_torque")
+    sp = rep.get("speed")
+    t_cyc = float(res.time[last][-1] - res.time[last][0])
+    if sp and sp in res:
+        w = _cycle_mean(res, sp, last)
+        eng["speed"] = {"value": w * 60 / (2 * math.pi), "unit": "rpm"}
+    if tb and tb in res:
+        T = _cycle_mean(res, tb, last)
+        eng["brake torque"] = {"value": T, "unit": "N*m"}
+        eng["BMEP"] = {"value": 4 * math.pi * T / Vd_total / 1e5, "unit": "bar"}
+        power = T * 4 * math.pi / t_cyc
+        eng["brake power"] = {"value": power / 1e3, "unit": "kW"}
+        if power > 0:
+            eng["BSFC"] = {"value": fuel / (power * t_cyc) * 3.6e9, "unit": "g/kWh"}
+        if prev is not None:
+            Tp = _cycle_mean(res, tb, prev)
+            eng["BMEP change"] = {"value": abs(T - Tp) / max(abs(Tp), 1e-9), "unit": "1"}
+    ip = rep.get("intake_pressure")
+    for n in (ip if isinstance(ip, list) else ([ip] if ip else [])):
+        if n in res:
+            eng[f"MAP {n}"] = {"value": _cycle_mean(res, n, last) / 1e5, "unit": "bar"}
+    if fuel > 0 and air > 0:
+        from cdasys.components.fluid.thermo import AFR_STOICH
+        eng["lambda"] = {"value": air / fuel / AFR_STOICH, "unit": "1"}
+    if imep_change:
+        eng["IMEP change"] = {"value": max(imep_change), "unit": "1",
+                              "note": "largest change of a cylinder's IMEP between the "
+                                      "last two cycles"}
+        eng["converged"] = bool(max(imep_change) < 1e-3)
+    out["engine"] = eng
+    out["report_text"] = report_text(per_cyl, eng)
+    return out
+
+
+def report_text(per_cyl: dict[str, Any], eng: dict[str, Any]) -> str:
+    cols = [("IMEP_net", "bar"), ("IMEP_gross", "bar"), ("PMEP", "bar"), ("PcylMax", "bar"),
+            ("CA_PcylMax", "deg"), ("MFB50", "deg"), ("burn_duration", "deg")]
+    lines = ["  cylinder    " + "  ".join(f"{c:>13s}" for c, _ in cols)]
+    for n, e in per_cyl.items():
+        vals = []
+        for c, _ in cols:
+            v = e.get(c, {}).get("value")
+            vals.append(f"{v:13.3f}" if v is not None else f"{'-':>13s}")
+        lines.append(f"  {n:10s}  " + "  ".join(vals))
+    keys = ["speed", "BMEP", "brake torque", "BSFC", "lambda", "IMEP change"]
+    lines.append("  engine: " + ", ".join(
+        f"{k} {eng[k]['value']:.4g} {eng[k]['unit']}" for k in keys if k in eng) +
+        "".join(f", {k} {v['value']:.4g} bar" for k, v in eng.items() if k.startswith("MAP")))
+    return "\n".join(lines)
+
+
+def engine_plots(model: Any, res: Result, out: Path) -> list[str]:
+    """p-theta and log p - log V of each cylinder (last cycle), brake torque and speed."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    cyls = cylinders(model)
+    files: list[str] = []
+    if not cyls or res.angle is None:
+        return files
+    a_end = float(np.degrees(res.angle[-1]))
+    last = _window(res, a_end - CYCLE_DEG, a_end)
+    fig1, ax1 = plt.subplots(figsize=(8, 4.5), dpi=110)
+    fig2, ax2 = plt.subplots(figsize=(6, 5), dpi=110)
+    for name, c in cyls.items():
+        if f"{name}.p" not in res:
+            continue
+        P = c.param
+        geom = Geometry(P["B"], P["S"], P["l_rod"], P["CR"])
+        th = (np.degrees(res.angle[last] - P["theta_tdc"]) + 360.0) % 720.0 - 360.0
+        o = np.argsort(th)
+        p = res[f"{name}.p"][last][o] / 1e5
+        ax1.plot(th[o], p, label=name, lw=1.1)
+        V = geom.volume(th[o]) * 1e6
+        ax2.loglog(V, p, label=name, lw=1.0)
+    ax1.set_xlabel("crank angle from the cylinder's firing TDC [deg]")
+    ax1.set_ylabel("cylinder pressure [bar]")
+    ax1.set_xlim(-360, 360)
+    ax1.set_title("Cylinder pressure, last cycle")
+    ax1.grid(True, alpha=0.3)
+    ax1.legend(fontsize=8)
+    fig1.tight_layout()
+    fig1.savefig(out / "pressure_theta.png")
+    ax2.set_xlabel("cylinder volume [cm^3]")
+    ax2.set_ylabel("cylinder pressure [bar]")
+    ax2.set_title("log p - log V, last cycle")
+    ax2.grid(True, which="both", alpha=0.3)
+    ax2.legend(fontsize=8)
+    fig2.tight_layout()
+    fig2.savefig(out / "pressure_volume.png")
+    plt.close(fig1)
+    plt.close(fig2)
+    files += ["pressure_theta.png", "pressure_volume.png"]
+    rep = model.doc.get("report") or {}
+    tb, sp = rep.get("brake_torque"), rep.get("speed")
+    if tb in res or sp in res:
+        fig, axs = plt.subplots(2, 1, figsize=(8, 6), dpi=110, sharex=True)
+        two = _window(res, a_end - 2 * CYCLE_DEG, a_end)
+        a = np.degrees(res.angle[two]) - (a_end - 2 * CYCLE_DEG)
+        if tb in res:
+            axs[0].plot(a, res[tb][two], lw=0.9, label=tb)
+            axs[0].set_ylabel("brake torque [N*m]")
+            axs[0].legend(fontsize=8)
+            axs[0].grid(True, alpha=0.3)
+        if sp in res:
+            axs[1].plot(a, res[sp][two] * 60 / (2 * math.pi), lw=0.9, label=sp)
+            axs[1].set_ylabel("speed [rpm]")
+            axs[1].legend(fontsize=8)
+            axs[1].grid(True, alpha=0.3)
+        axs[1].set_xlabel("crank angle in the last two cycles [deg]")
+        axs[1].set_xlim(0, 2 * CYCLE_DEG)
+        axs[0].set_title("Brake torque and crank speed")
+        fig.tight_layout()
+        fig.savefig(out / "torque_speed.png")
+        plt.close(fig)
+        files.append("torque_speed.png")
+    return files
+
+
+def write_cylinder_table(per_cyl: dict[str, Any], path: Path) -> None:
+    import csv
+    if not per_cyl:
+        return
+    keys = list(next(iter(per_cyl.values())).keys())
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["cylinder"] + [f"{k} [{per_cyl[next(iter(per_cyl))][k]['unit']}]"
+                                   for k in keys])
+        for n, e in per_cyl.items():
+            w.writerow([n] + [e[k]["value"] for k in keys])
