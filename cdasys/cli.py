@@ -165,6 +165,80 @@ def cmd_graph(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_analyze(args: argparse.Namespace) -> int:
+    """Combustion analysis of measured or simulated pressure traces (CSV)."""
+    import csv
+    import json
+
+    import numpy as np
+
+    from cdasys.components import units as U
+    from cdasys.components.engine.analysis import UNITS, analyze_cycle
+
+    path = Path(args.file)
+    if not path.exists():
+        raise CliError(f"no such file: {path}")
+    geom = _geometry(args)
+    with open(path, newline="") as fh:
+        rows = [r for r in csv.reader(fh) if r and not r[0].startswith("#")]
+    if len(rows) < 3:
+        raise CliError(f"{path}: expected a header and rows of crank angle, pressure...")
+    header = rows[0]
+
+    def unit_of(col: str, default: str) -> str:
+        return col[col.index("[") + 1:col.rindex("]")] if "[" in col and "]" in col else default
+
+    try:
+        data = np.array([[float(x) for x in r] for r in rows[1:]])
+    except ValueError as exc:
+        raise CliError(f"{path}: a value is not a number ({exc})") from None
+    a_unit = unit_of(header[0], "deg")
+    theta = np.degrees(U.to_si(data[:, 0], a_unit))
+    results = []
+    for j in range(1, data.shape[1]):
+        p = U.to_si(data[:, j], unit_of(header[j], args.pressure_unit))
+        results.append(analyze_cycle(theta, p, geom, gamma=args.gamma))
+    keys = list(results[0])
+    scale = {k: (1e-5 if UNITS.get(k) == "bar" else 1.0) for k in keys}
+    print(f"{path.name}: {len(results)} cycle(s); bore {geom.bore * 1e3:g} mm, stroke "
+          f"{geom.stroke * 1e3:g} mm, rod {geom.rod * 1e3:g} mm, CR {geom.cr:g}")
+    print(f"  {'':9s}" + "".join(f"{k + ' [' + UNITS.get(k, '1') + ']':>22s}" for k in keys))
+    for i, r in enumerate(results):
+        print(f"  {'cycle ' + str(i + 1):9s}" + "".join(f"{r[k] * scale[k]:22.4f}"
+                                                       for k in keys))
+    if len(results) > 1:
+        mean = {k: float(np.nanmean([r[k] for r in results])) for k in keys}
+        print(f"  {'mean':9s}" + "".join(f"{mean[k] * scale[k]:22.4f}" for k in keys))
+    if args.json:
+        Path(args.json).write_text(json.dumps(
+            [{k: {"value": r[k] * scale[k], "unit": UNITS.get(k, "1")} for k in keys}
+             for r in results], indent=2))
+        print(f"  wrote {args.json}")
+    return 0
+
+
+def _geometry(args: argparse.Namespace) -> Any:
+    from cdasys.components import units as U
+    from cdasys.components.engine.analysis import PAPER_ENGINE, Geometry
+    vals = {"bore": PAPER_ENGINE.bore, "stroke": PAPER_ENGINE.stroke,
+            "rod": PAPER_ENGINE.rod, "cr": PAPER_ENGINE.cr}
+    if args.geometry:
+        from cdasys.systems.yamlio import load_yaml
+        doc = load_yaml(args.geometry)
+        for k in vals:
+            if k in doc:
+                mag, u = U.parse_quantity(doc[k])
+                vals[k] = float(U.to_si(mag, u))
+    for k in vals:
+        v = getattr(args, k, None)
+        if v is not None:
+            mag, u = U.parse_quantity(v)
+            if k != "cr" and not U.same_dimension(u, "m"):
+                raise CliError(f"--{k} {v}: give a length, e.g. '72 mm'")
+            vals[k] = float(U.to_si(mag, u))
+    return Geometry(vals["bore"], vals["stroke"], vals["rod"], vals["cr"])
+
+
 def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="cdasys", formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -196,6 +270,25 @@ def make_parser() -> argparse.ArgumentParser:
     g.add_argument("--out", help="PNG file (default: <name>_graph.png)")
     g.add_argument("--set", action="append", metavar="NAME=VALUE")
     g.set_defaults(fn=cmd_graph)
+    a = sub.add_parser(
+        "analyze", help="combustion analysis of pressure traces (IMEP, MFB, ...)",
+        description="Analyse cylinder pressure traces: IMEP gross and net, PMEP, PcylMax "
+        "and its angle, heat release, MFB10/50/90 and burn duration, per cycle. FILE is a "
+        "CSV: the first column the crank angle (0 = firing TDC; header e.g. 'theta [deg]'),"
+        " then one column of pressure per cycle (header e.g. 'p1 [bar]'). The geometry "
+        "defaults to the paper's engine (72 x 97 mm, rod 152.2 mm, CR 12).")
+    a.add_argument("file")
+    a.add_argument("--geometry", help="YAML with bore, stroke, rod, cr (with units)")
+    a.add_argument("--bore")
+    a.add_argument("--stroke")
+    a.add_argument("--rod")
+    a.add_argument("--cr")
+    a.add_argument("--gamma", type=float, default=1.32,
+                   help="ratio of heat capacities for the heat release (default 1.32)")
+    a.add_argument("--pressure-unit", default="bar",
+                   help="unit of pressure columns without [unit] (default bar)")
+    a.add_argument("--json", help="also write the indices to this JSON file")
+    a.set_defaults(fn=cmd_analyze)
     return p
 
 

@@ -15,10 +15,10 @@ parameters:
 components:
   ambient: {type: Ambient, params: {p: 1.01325 bar, T: 298 K, nPorts: 2}}
   throttle: {type: Throttle, params: {D: 48 mm}}
-  manifold1: {type: Volume, params: {V: 1.2 l, p_start: 0.45 bar, T_start: 310 K, Xi_start: [0, 0]}}
+  manifold1: {type: Volume, params: {V: 0.9 l, p_start: 0.45 bar, T_start: 310 K, Xi_start: [0, 0]}}
   manifold_valve: {type: CommandedValve, params: {A_open: 12 cm^2}}
   valve_cmd: {type: Constant, params: {k: 1}}
-  manifold2: {type: Volume, params: {V: 0.6 l, p_start: 0.45 bar, T_start: 310 K, Xi_start: [0, 0]}}
+  manifold2: {type: Volume, params: {V: 0.9 l, p_start: 0.45 bar, T_start: 310 K, Xi_start: [0, 0]}}
   cyl1: {type: CylinderUnit, params: {theta_tdc: 0 deg}}
   cyl2: {type: CylinderUnit, params: {theta_tdc: 540 deg}}
   cyl3: {type: CylinderUnit, params: {theta_tdc: 180 deg}}
@@ -31,6 +31,8 @@ components:
   shaft: {type: SpringDamper, params: {c: 20000 N*m/rad, d: 30 N*m*s/rad}}
   dyno: {type: ConstantSpeed, params: {w_fixed: $speed}}
   tach: {type: SpeedSensor}
+  vvt_in: {type: Constant, params: {k: 10 deg}}
+  vvt_ex: {type: Constant, params: {k: 0 deg}}
   map1: {type: PressureSensor}
   map2: {type: PressureSensor}
   monitor: {type: CycleMonitor, params: {period: 720 deg}}
@@ -38,7 +40,7 @@ components:
     type: EngineControl
     params: {period: 720 deg, V_d: 1.58 l, BMEP_target: $bmep, fuel_start: 9 mg,
              throttle_start: 5.5 deg, stop_when_converged: true,
-             spark_table: [17.5, 14, 23, 20] deg}
+             spark_table: "[17.5, 14, 23, 20] deg"}
 
 connections:
   # air path
@@ -65,6 +67,8 @@ connections:
   - [brake.flange_b, shaft.flange_a]
   - [shaft.flange_b, dyno.flange]
   # control
+  - [vvt_in.y, cyl1.vvt_in, cyl2.vvt_in, cyl3.vvt_in, cyl4.vvt_in]
+  - [vvt_ex.y, cyl1.vvt_ex, cyl2.vvt_ex, cyl3.vvt_ex, cyl4.vvt_ex]
   - [ecu.throttle, throttle.angle]
   - [ecu.spark, cyl1.spark, cyl2.spark, cyl3.spark, cyl4.spark]
   - [ecu.fuel.1, cyl1.fuel]

@@ -13,10 +13,16 @@ ROOT = Path(__file__).resolve().parent.parent
 MODELS = ROOT / "models"
 
 
-@pytest.fixture(autouse=True)
-def _cache(tmp_path_factory, monkeypatch):
-    """Each test session compiles into its own cache folder."""
-    monkeypatch.setenv("CDASYS_CACHE", str(tmp_path_factory.getbasetemp() / "cache"))
+@pytest.fixture(autouse=True, scope="session")
+def _cache(tmp_path_factory):
+    """The test session compiles into its own cache folder."""
+    old = os.environ.get("CDASYS_CACHE")
+    os.environ["CDASYS_CACHE"] = str(tmp_path_factory.getbasetemp() / "cache")
+    yield
+    if old is None:
+        os.environ.pop("CDASYS_CACHE", None)
+    else:
+        os.environ["CDASYS_CACHE"] = old
 
 
 def run_cli(*args: str, cwd: Path | None = None,
@@ -54,3 +60,9 @@ def netlist(tmp_path):
 @pytest.fixture
 def models() -> Path:
     return MODELS
+
+
+@pytest.fixture(scope="module")
+def cli_module():
+    """The cdasys command, for module-scoped fixtures."""
+    return run_cli

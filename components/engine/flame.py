@@ -79,8 +79,10 @@ def _unit_area(like: Any) -> Any:
 
 def _z(R: Any, a: Any, h: Any) -> tuple[Any, Any]:
     zmax = fn.fmin(R, h)
-    # sqrt(max(R^2 - a^2, 0)), kept off the infinite slope of sqrt at 0 (1 nm)
-    zs = fn.sqrt(fn.fmax(R * R - a * a, 1e-18 * _unit_area(a)))
+    # sqrt(max(R^2 - a^2, 0)), kept off the infinite slope of sqrt at 0: exact (0) while
+    # the flame is inside the liner, within eps = 1 nm beyond
+    eps2 = 1e-18 * _unit_area(a)
+    zs = fn.sqrt(fn.fmax(R * R - a * a, 0 * eps2) + eps2) - fn.sqrt(eps2)
     z1 = fn.fmin(zs, zmax)
     return zmax, z1
 

@@ -1,6 +1,7 @@
 description: >
-  One cylinder of the 1.6 L GDI engine with its intake and exhaust valves, defined once
-  and used four times (models/lib/engine_base.yaml). Geometry: paper Table 1. Valves and
+  One cylinder of the 1.6 L GDI engine with its intake runner and its intake and exhaust
+  valves, defined once and used four times (models/normal.yaml). The runner keeps the
+  gas that flows back during the valve overlap for its own cylinder. Geometry: paper Table 1. Valves and
   timing: typical of a 72 mm bore 4-valve engine (not given by the paper; unverified).
 
 parameters:
@@ -21,9 +22,10 @@ parameters:
   iv_duration: 230 deg
   evo: {default: 140 deg, description: exhaust opening, local}
   ev_duration: 230 deg
+  runner_volume: {default: 0.15 l, description: intake runner and port of the cylinder}
 
 ports:
-  intake: valve_in.port_a
+  intake: runner.ports.1
   exhaust: valve_ex.port_b
   crank: cyl.flange
   spark: cyl.spark_advance
@@ -41,6 +43,10 @@ components:
              C_DE: $C_DE, C_FKG: $C_FKG, C_TFS: $C_TFS, C_TLS: $C_TLS, T_wall: $T_wall,
              medium: $medium, p_start: $p_start, T_start: $T_start,
              theta_EVO: $evo, theta_IVC: $ivo + $iv_duration}
+  runner:
+    type: Volume
+    params: {V: $runner_volume, p_start: $p_start, T_start: $T_start, Xi_start: [0, 0.05],
+             medium: $medium}
   valve_in:
     type: PoppetValve
     params: {D: 26 mm, L_max: 8.5 mm, theta_open: $ivo, duration: $iv_duration,
@@ -51,6 +57,7 @@ components:
              theta_tdc: $theta_tdc, medium: $medium}
 
 connections:
+  - [runner.ports.2, valve_in.port_a]
   - [valve_in.port_b, cyl.intake]
   - [cyl.exhaust, valve_ex.port_a]
   - [cyl.flange, valve_in.flange, valve_ex.flange]

@@ -1,0 +1,233 @@
+"""Engine components against analytic solutions, conservation laws and published
+constants: slider-crank, closed cylinder, flame speed, flame multipliers, valve flow."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import cdasys
+from cdasys.components.engine import flame
+from cdasys.components.engine import geometry as geo
+from cdasys.components.engine.analysis import Geometry, analyze_cycle
+from cdasys.components.fluid.media import medium
+from cdasys.components.fluid.thermo import AFR_STOICH, lower_heating_value
+from cdasys.testing import Bench
+
+B, S, L, CR = 0.072, 0.097, 0.1522, 12.0
+
+CLOSED = """
+components:
+  crank: {{type: ConstantSpeed, params: {{w_fixed: {rpm} rpm}}, start: {{phi: -180 deg}}}}
+  cyl: {{type: Cylinder, params: {{phi_start: -180 deg, {params}}}}}
+  capi: {{type: Cap}}
+  cape: {{type: Cap}}
+  spark: {{type: Constant, params: {{k: {spark} deg}}}}
+connections:
+  - [crank.flange, cyl.flange]
+  - [cyl.intake, capi.port]
+  - [cyl.exhaust, cape.port]
+  - [spark.y, cyl.spark_advance]
+experiment: {{domain: crank, crank: crank.phi, stop_angle: {stop} deg, output_angle: 0.5 deg,
+             rtol: 1e-9, atol: 1e-11}}
+"""
+
+
+def closed_cylinder(netlist, params: str, spark: float = 20.0, stop: float = 540.0,
+                    rpm: float = 1000.0, name: str = "closed.yaml", overrides=None):
+    f = netlist(name, CLOSED.format(params=params, spark=spark, stop=stop, rpm=rpm))
+    return cdasys.load(f, overrides).simulate(progress=False)
+
+
+def test_piston_position_against_the_exact_formula():
+    th = np.radians(np.linspace(-360, 360, 1441))
+    r = S / 2
+    # Heywood (1988) Eq. 2.4: s = a cos(theta) + sqrt(l^2 - a^2 sin^2(theta)), distance
+    # from the crank axis; the distance from TDC is (a + l) - s
+    s_axis = r * np.cos(th) + np.sqrt(L ** 2 - r ** 2 * np.sin(th) ** 2)
+    assert np.max(np.abs(geo.piston_position(th, S, L) - ((r + L) - s_axis))) < 1e-15
+    V = geo.volume(th, B, S, L, CR)
+    Vd = math.pi / 4 * B ** 2 * S
+    assert V.min() == pytest.approx(Vd / (CR - 1), rel=1e-12)
+    assert V.max() == pytest.approx(Vd * CR / (CR - 1), rel=1e-12)
+    # dV/dtheta against a central difference of V
+    h = 1e-6
+    fd = (geo.volume(th + h, B, S, L, CR) - geo.volume(th - h, B, S, L, CR)) / (2 * h)
+    assert np.max(np.abs(geo.dvolume(th, B, S, L) - fd)) < 1e-9 * Vd
+
+
+def test_motored_adiabatic_cylinder_is_isentropic(netlist):
+    r = closed_cylinder(netlist, "medium: air_const, heat_transfer: false, p_start: 1 bar, "
+                        "T_start: 300 K, Xi_start: [0, 0]", spark=0.0, stop=540.0)
+    gamma = 1004.5 / (1004.5 - 287.05)
+    pv = r["cyl.p"] * r["cyl.V"] ** gamma
+    assert np.max(np.abs(pv / pv[0] - 1)) < 1e-3
+    assert r["cyl.p"].max() == pytest.approx(1e5 * CR ** gamma, rel=1e-3)
+    assert np.max(np.abs(r["cyl.m"] / r["cyl.m"][0] - 1)) < 1e-9
+
+
+def _zone_energy(r, j):
+    med = medium("engine_gas")
+    ma, mf, mb, Mb, Tu, Tb = (r[f"cyl.{k}"][j] for k in ["m_a", "m_f", "m_bg", "M_b", "T_u",
+                                                       "T_b"])
+    m = ma + mf + mb
+    mu = m - Mb
+    fu = min(max(mf / (max(mu, 0) + 1e-12), 0.0), 0.25)
+    au = (ma + AFR_STOICH * fu * Mb) / m
+    bu = (mb - (1 + AFR_STOICH) * fu * Mb) / m
+    Xu = np.array([fu, bu])
+    Xp = np.array([0.0, bu + (1 + AFR_STOICH) * fu])
+    return max(mu, 0) * float(med.u(Tu, Xu)) + Mb * float(med.u(Tb, Xp))
+
+
+def test_first_law_closes_with_combustion_and_heat_transfer(netlist):
+    """Closed cylinder, premixed stoichiometric charge, real properties, Woschni heat
+    transfer, combustion: U(end) - U(start) = -W + Q to 1e-6 of the fuel energy."""
+    r = closed_cylinder(netlist, "p_start: 0.5 bar, T_start: 350 K, "
+                        "Xi_start: [0.0585, 0.06]", spark=20.0, stop=170.0)
+    n = len(r.time)
+    E_fuel = r["cyl.m_f"][0] * lower_heating_value()
+    W = r["cyl.W"] - r["cyl.W"][0]
+    Q = r["cyl.Q_w"] - r["cyl.Q_w"][0]
+    U0 = _zone_energy(r, 0)
+    for j in range(0, n, 20):
+        closure = _zone_energy(r, j) - U0 + W[j] - Q[j]
+        assert abs(closure) < 1e-6 * E_fuel, (np.degrees(r.angle[j]), closure / E_fuel)
+    assert r["cyl.x_b"].max() > 0.99        # it burned (before the zones merged)
+    assert Q[-1] < 0                          # the gas lost heat to the walls
+    assert np.max(np.abs(r["cyl.m"] / r["cyl.m"][0] - 1)) < 1e-9
+
+
+def test_torque_is_virtual_work_and_mean_torque_is_imep(netlist):
+    r = closed_cylinder(netlist, "p_start: 0.5 bar, T_start: 350 K, m_rec: 0 kg, "
+                        "Xi_start: [0.0585, 0.06]", spark=15.0, stop=540.0)
+    th = r.angle - 0.0
+    p = r["cyl.p"]
+    r_c = S / 2
+    alpha = np.arcsin(r_c / L * np.sin(th))
+    A = math.pi / 4 * B ** 2
+    # paper Eq. 9 with the rod angle: P S R (sin theta + cos theta tan alpha)
+    tau_ref = (p - 1e5) * A * r_c * (np.sin(th) + np.cos(th) * np.tan(alpha))
+    assert np.max(np.abs(r["cyl.tau"] - tau_ref)) < 1e-9 * np.max(np.abs(tau_ref))
+    # mean torque over the cycle -180..540 deg equals IMEP_net V_d / (4 pi)
+    sel = (np.degrees(th) >= -180 - 1e-9)
+    mean_tau = np.trapezoid(r["cyl.tau"][sel] + 1e5 * A * (
+        r_c * (np.sin(th[sel]) + np.cos(th[sel]) * np.tan(alpha[sel]))), th[sel]) / (4 * math.pi)
+    geom = Geometry(B, S, L, CR)
+    imep = analyze_cycle(np.degrees(th[sel]), p[sel], geom)["IMEP_net"]
+    assert mean_tau == pytest.approx(imep * geom.Vd / (4 * math.pi), rel=1e-4)
+
+
+def metghalchi_keck(phi, T, p):
+    """Metghalchi and Keck (1982), iso-octane: written out here as published."""
+    Bm, Bphi, phim = 0.2632, -0.8472, 1.13
+    a = 2.18 - 0.8 * (phi - 1)
+    b = -0.16 + 0.22 * (phi - 1)
+    return (Bm + Bphi * (phi - phim) ** 2) * (T / 298.0) ** a * (p / 101325.0) ** b
+
+
+@pytest.mark.parametrize("phi, T, p", [(1.0, 298.0, 101325.0), (0.8, 500.0, 5e5),
+                                       (1.2, 700.0, 2e6), (1.13, 400.0, 1e6)])
+def test_laminar_flame_speed_is_metghalchi_keck(phi, T, p):
+    assert float(flame.laminar_speed_undiluted(phi, T, p)) == pytest.approx(
+        metghalchi_keck(phi, T, p), rel=1e-12)
+    # at reference conditions and phi_m: B_m exactly
+    assert float(flame.laminar_speed_undiluted(1.13, 298.0, 101325.0)) == pytest.approx(0.2632)
+    # dilution: E_D(0) = 1, falls with the burned fraction and with C_DE
+    assert float(flame.dilution_factor(0.0, 1.0)) == 1.0
+    assert float(flame.dilution_factor(0.2, 1.0)) < float(flame.dilution_factor(0.1, 1.0))
+    assert float(flame.dilution_factor(0.1, 1.5)) < float(flame.dilution_factor(0.1, 1.0))
+
+
+def test_flame_sphere_geometry():
+    a, h = 0.036, 0.01
+    # a small flame is a hemisphere
+    R = 0.005
+    assert float(flame.sphere_volume(R, a, h)) == pytest.approx(2 / 3 * math.pi * R ** 3)
+    # a flame that fills the chamber: the cylinder volume, no front left
+    Rf = math.sqrt(a * a + h * h)
+    assert float(flame.sphere_volume(Rf, a, h)) == pytest.approx(math.pi * a * a * h)
+    # (to within the 1 nm that keeps the square root regular: 1e-7 of the bore area)
+    assert float(flame.sphere_area(Rf, a, h)) == pytest.approx(0.0, abs=1e-7 * math.pi * a * a)
+    # area is dV/dR and the radius inverts the volume
+    for R in [0.003, 0.012, 0.03, 0.0368]:   # hemisphere, piston, piston + liner
+        dR = 1e-7
+        dV = (flame.sphere_volume(R + dR, a, h) - flame.sphere_volume(R - dR, a, h)) / (2 * dR)
+        assert float(flame.sphere_area(R, a, h)) == pytest.approx(float(dV), rel=1e-6)
+        assert float(flame.flame_radius(flame.sphere_volume(R, a, h), a, h)) == \
+            pytest.approx(R, rel=1e-6)
+
+
+PREMIXED = "p_start: 0.5 bar, T_start: 350 K, Xi_start: [0.0585, 0.08]"
+
+
+def burn_angles(netlist, name, **mult):
+    ov = {f"cyl.{k}": v for k, v in mult.items()}
+    r = closed_cylinder(netlist, PREMIXED, spark=20.0, stop=120.0, name=name, overrides=ov)
+    a = np.degrees(r.angle)
+    xb = r["cyl.x_b"] / r["cyl.x_b"].max()
+    return {q: float(np.interp(q, xb, a)) for q in (0.1, 0.5, 0.9)}
+
+
+@pytest.mark.parametrize("name, lo, hi, earlier", [
+    ("C_TFS", 1.0, 1.5, True),    # faster turbulent flame: earlier burn
+    ("C_FKG", 1.0, 3.0, True),    # faster kernel growth: earlier
+    ("C_TLS", 1.0, 2.0, False),   # longer Taylor scale: slower burn-up, later
+    ("C_DE", 1.0, 1.5, False),    # stronger dilution effect: slower, later
+])
+def test_multipliers_move_the_burn_as_expected(netlist, name, lo, hi, earlier):
+    a = burn_angles(netlist, f"{name}_lo.yaml", **{name: lo})
+    b = burn_angles(netlist, f"{name}_hi.yaml", **{name: hi})
+    if earlier:
+        assert b[0.5] < a[0.5] - 0.2
+    else:
+        assert b[0.5] > a[0.5] + 0.2
+    if name == "C_TFS":
+        assert (b[0.9] - b[0.1]) < (a[0.9] - a[0.1])   # and a shorter burn
+
+
+def heywood_mass_flow(CdA, p0, T0, pT, gamma, Rg):
+    pr = pT / p0
+    crit = (2 / (gamma + 1)) ** (gamma / (gamma - 1))
+    if pr <= crit:
+        return CdA * p0 / math.sqrt(Rg * T0) * math.sqrt(gamma) * (
+            2 / (gamma + 1)) ** ((gamma + 1) / (2 * (gamma - 1)))
+    return CdA * p0 / math.sqrt(Rg * T0) * pr ** (1 / gamma) * math.sqrt(
+        2 * gamma / (gamma - 1) * (1 - pr ** ((gamma - 1) / gamma)))
+
+
+@pytest.mark.parametrize("pa, pb", [(1.2e5, 1.0e5), (3e5, 1e5), (0.4e5, 1e5), (1e5, 0.3e5)])
+def test_poppet_valve_flow_against_the_isentropic_nozzle(pa, pb):
+    """At full lift (cam at the middle of its opening), both directions, choked and not."""
+    D, Lmax = 0.026, 0.0085
+    b = Bench("PoppetValve", D=f"{D} m", L_max=f"{Lmax} m", theta_open="100 deg",
+              duration="200 deg", medium="air_const")
+    b.attach("flange", "Fixed", phi0="200 deg")
+    b.attach("port_a", "Ambient", p=f"{pa} Pa", T="320 K", medium="air_const")
+    b.attach("port_b", "Ambient", p=f"{pb} Pa", T="290 K", medium="air_const")
+    r = b.simulate("1 ms")
+    x = Lmax / D
+    CdA = 2 * 0.744 * x / (x + 0.0275) * math.pi * D * Lmax
+    g, Rg = 1004.5 / (1004.5 - 287.05), 287.05
+    ref = heywood_mass_flow(CdA, pa, 320, pb, g, Rg) if pa > pb else \
+        -heywood_mass_flow(CdA, pb, 290, pa, g, Rg)
+    assert r["dut.lift"][-1] == pytest.approx(Lmax, rel=1e-9)
+    assert r["dut.m_flow"][-1] == pytest.approx(ref, rel=1e-6)
+
+
+def test_throttle_area_and_flow():
+    D, psi0 = 0.048, math.radians(5.0)
+    for ang in (5.0, 20.0, 60.0):
+        b = Bench("Throttle", D=f"{D} m", medium="air_const")
+        b.attach("port_a", "Ambient", p="1 bar", T="298 K", medium="air_const")
+        b.attach("port_b", "Ambient", p="0.4 bar", T="298 K", medium="air_const")
+        b.attach("angle", "Constant", k=f"{ang} deg")
+        r = b.simulate("1 ms")
+        A = math.pi * D ** 2 / 4 * (1 - math.cos(psi0 + math.radians(ang)) / math.cos(psi0)) \
+            + 1e-6
+        assert r["dut.A"][-1] == pytest.approx(A, rel=1e-12)
+        g = 1004.5 / (1004.5 - 287.05)
+        ref = heywood_mass_flow(0.8 * A, 1e5, 298, 0.4e5, g, 287.05)
+        assert r["dut.m_flow"][-1] == pytest.approx(ref, rel=1e-6)
