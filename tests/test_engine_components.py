@@ -75,7 +75,6 @@ def _zone_energy(r, j):
     m = ma + mf + mb
     mu = m - Mb
     fu = min(max(mf / (max(mu, 0) + 1e-12), 0.0), 0.25)
-    au = (ma + AFR_STOICH * fu * Mb) / m
     bu = (mb - (1 + AFR_STOICH) * fu * Mb) / m
     Xu = np.array([fu, bu])
     Xp = np.array([0.0, bu + (1 + AFR_STOICH) * fu])
