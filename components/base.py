@@ -132,7 +132,9 @@ class FluidPort(Connector):
     """Fluid port (Modelica.Fluid.Interfaces.FluidPort) for the engine gas.
 
     Composition is carried as the mass fractions Xi = (fuel vapour, burned gas); fresh
-    air is 1 - sum(Xi)."""
+    air is 1 - sum(Xi). The temperature rides beside the enthalpy: exact through the
+    two-port connections of a netlist; where three or more ports meet it is mixed like h,
+    by outflow weights (a flow-weighted mean, not the temperature of the mixed h)."""
 
     kind = "fluid port"
     optional = False
@@ -141,6 +143,8 @@ class FluidPort(Connector):
     h_outflow = Stream("J/kg", "specific enthalpy of the fluid leaving through the port")
     Xi_outflow = Stream("1", "mass fractions (fuel, burned gas) leaving through the port",
                         size=2)
+    T_outflow = Stream("K", "temperature of the fluid leaving through the port (carried "
+                       "beside h so that flow components need no inversion of h(T))")
 
 
 class HeatPort(Connector):

@@ -112,6 +112,8 @@ def atan2(y: Any, x: Any) -> Any:
 def fmin(a: Any, b: Any) -> Any:
     if is_symbolic(a, b):
         return ca.fmin(a, b)
+    if not (_is_q(a) or _is_q(b)):
+        return np.minimum(a, b)
     _same_dims("fmin", a, b)
     return np.minimum(*_align(a, b))
 
@@ -119,6 +121,8 @@ def fmin(a: Any, b: Any) -> Any:
 def fmax(a: Any, b: Any) -> Any:
     if is_symbolic(a, b):
         return ca.fmax(a, b)
+    if not (_is_q(a) or _is_q(b)):
+        return np.maximum(a, b)
     _same_dims("fmax", a, b)
     return np.maximum(*_align(a, b))
 
@@ -131,7 +135,8 @@ def if_else(cond: Any, a: Any, b: Any) -> Any:
     """`a` where `cond` holds, else `b` (both branches must share a dimension)."""
     if is_symbolic(cond, a, b):
         return ca.if_else(cond, a, b)
-    _same_dims("if_else", a, b)
+    if _is_q(a) or _is_q(b):
+        _same_dims("if_else", a, b)
     return a if bool(np.all(cond)) else b
 
 

@@ -281,7 +281,7 @@ def _instantiate_one(flat: FlatSystem, path: str, comp: Component) -> None:
                 for fname, f in d.connector.fields.items():
                     sym, names = _syms(f"{ppath}.{fname}", f.size)
                     for n, s in zip(names, _elements(sym)):
-                        st = 1e5 if f.unit == "Pa" else (3e5 if f.unit == "J/kg" else 0.0)
+                        st = {"Pa": 1e5, "J/kg": 3e5, "K": 300.0}.get(f.unit, 0.0)
                         flat.add_var(Var(n, s, f.unit, f.role, path, start=st,
                                          nominal=abs(st) or 1.0, port=ppath, field=fname,
                                          description=f.description))

@@ -171,6 +171,8 @@ class Simulator:
         if I is None:
             opts: dict[str, Any] = {"reltol": self.exp.rtol, "abstol": self.exp.atol,
                                     "max_num_steps": self.exp.max_num_steps,
+                                    **({"always_recalculate_jacobian": False}
+                                       if self.plugin == "cvodes" else {}),
                                     **self.integrator_options}
             if self.plugin == "idas":
                 opts["calc_ic"] = True
@@ -255,8 +257,7 @@ class Simulator:
                        ) -> np.ndarray:
             n = xs.shape[1]
             m = self.out_map(n)
-            return np.array(m(xs[:nx_], zs if len(dae.z) else np.zeros((0, n)), p_out, dd,
-                              ts))
+            return m(xs[:nx_], zs if len(dae.z) else np.zeros((0, n)), p_out, dd, ts).full()
 
         if len(dae.z):
             state["z"] = self._consistent_algebraics(x, z, p, d, s0, exp.start_time)
@@ -423,7 +424,7 @@ class Simulator:
         except RuntimeError as exc:
             raise self._failure(state, p, cur, b, t_cur, exc) from None
         xs = self._full_states(state["x"], r)
-        zs = (np.array(r["zf"]).reshape(len(state["z"]), -1) if len(state["z"])
+        zs = (r["zf"].full().reshape(len(state["z"]), -1) if len(state["z"])
               else np.zeros((0, xs.shape[1])))
         if not np.all(np.isfinite(xs)):
             raise self._failure(state, p, cur, b, t_cur, RuntimeError("non-finite state"))
@@ -440,7 +441,7 @@ class Simulator:
         """All states at the grid points from an integrator result: dynamic states and
         time from xf, quadratures as their start value plus qf."""
         nx, nd = len(self.dae.x), len(self.dyn)
-        xd = np.array(r["xf"])
+        xd = r["xf"].full()
         n = xd.shape[1] if xd.ndim == 2 else 1
         xd = xd.reshape(-1, n)
         if nx == 0:
@@ -449,7 +450,7 @@ class Simulator:
         xs[self.dyn] = xd[:nd]
         xs[nx:] = xd[nd:]
         if self.quad:
-            qf = np.array(r["qf"]).reshape(len(self.quad), n)
+            qf = r["qf"].full().reshape(len(self.quad), n)
             xs[self.quad] = xfull[self.quad][:, None] + qf
         return xs
 

@@ -47,8 +47,8 @@ def test_spark_in_the_model_is_near_mbt(models):
     """Around the table's spark, +-4 deg give less work from the same air and fuel: the
     table holds the MBT spark of this model (within the spread of a sweep)."""
     base = {"experiment.cycles": 12, "ecu.Ki": "0 rad/Pa", "ecu.Kp": "0 rad/Pa",
-            "ecu.stop_when_converged": False, "ecu.throttle_start": "5.6 deg",
-            "manifold1.p_start": "0.31 bar", "manifold2.p_start": "0.31 bar"}
+            "ecu.stop_when_converged": False, "ecu.throttle_start": "4.72 deg",
+            "manifold1.p_start": "0.305 bar", "manifold2.p_start": "0.305 bar"}
     imep = {}
     for spark in (13.5, 17.5, 21.5):
         ov = dict(base, **{"ecu.spark_table": f"[{spark}, 14, 23, 20] deg"})

@@ -79,7 +79,7 @@ class EngineControl(SampledBlock):
     stop_when_converged = Parameter(kind="bool", default=False,
                                     description="end the run at a steady state")
     bmep_tol = Parameter("Pa", 500.0, "steady state: |BMEP - target| below this")
-    change_tol = Parameter("1", 2e-4, "steady state: relative BMEP change per cycle below")
+    change_tol = Parameter("1", 5e-4, "steady state: relative BMEP change per cycle below")
     steady_cycles = Parameter(kind="int", default=3,
                               description="steady state: for this many cycles in a row")
     torque = RealInput("N*m", "brake torque")

@@ -271,7 +271,8 @@ class Cylinder(Component):
             mf = port.m_flow
             Xa = actual_stream(mf, inStream(port.Xi_outflow), Xu, ms)
             ha = actual_stream(mf, inStream(port.h_outflow), h_u, ms)
-            eqs += [eq(port.p, self.p), eq(port.h_outflow, h_u), eq(port.Xi_outflow, Xu)]
+            eqs += [eq(port.p, self.p), eq(port.h_outflow, h_u), eq(port.Xi_outflow, Xu),
+                    eq(port.T_outflow, self.T_u)]
             dm_f = dm_f + mf * Xa[0]
             dm_b = dm_b + mf * Xa[1]
             dm_a = dm_a + mf * (1.0 - Xa[0] - Xa[1])

@@ -17,7 +17,8 @@ class Cap(Component):
     def equations(self):
         return [eq(self.port.m_flow, 0 * self.port.m_flow),
                 eq(self.port.h_outflow, inStream(self.port.h_outflow)),
-                eq(self.port.Xi_outflow, inStream(self.port.Xi_outflow))]
+                eq(self.port.Xi_outflow, inStream(self.port.Xi_outflow)),
+                eq(self.port.T_outflow, inStream(self.port.T_outflow))]
 
 
 class PressureSensor(Component):
@@ -32,4 +33,5 @@ class PressureSensor(Component):
     def equations(self):
         return [eq(self.p, self.port.p), eq(self.port.m_flow, 0 * self.port.m_flow),
                 eq(self.port.h_outflow, inStream(self.port.h_outflow)),
-                eq(self.port.Xi_outflow, inStream(self.port.Xi_outflow))]
+                eq(self.port.Xi_outflow, inStream(self.port.Xi_outflow)),
+                eq(self.port.T_outflow, inStream(self.port.T_outflow))]

@@ -33,7 +33,8 @@ class Ambient(Component):
         h = med.h(self.T, self.Xi)
         eqs = []
         for port in self.ports:
-            eqs += [eq(port.p, self.p), eq(port.h_outflow, h), eq(port.Xi_outflow, self.Xi)]
+            eqs += [eq(port.p, self.p), eq(port.h_outflow, h), eq(port.Xi_outflow, self.Xi),
+                    eq(port.T_outflow, self.T)]
         return eqs
 
 
@@ -51,4 +52,4 @@ class PressureSource(Component):
     def equations(self):
         med = medium(self.medium)
         return [eq(self.port.p, self.p_in), eq(self.port.h_outflow, med.h(self.T, self.Xi)),
-                eq(self.port.Xi_outflow, self.Xi)]
+                eq(self.port.Xi_outflow, self.Xi), eq(self.port.T_outflow, self.T)]

@@ -16,7 +16,7 @@ class PartialRestriction(Component):
     Equations::
 
         port_a.m_flow = m_flow,  port_b.m_flow = -m_flow
-        port_a.h_outflow = inStream(port_b.h_outflow)  (and Xi, and the other way)
+        port_a.h_outflow = inStream(port_b.h_outflow)  (and Xi, T, and the other way)
     """
 
     abstract = True
@@ -36,14 +36,15 @@ class PartialRestriction(Component):
             eq(self.port_b.h_outflow, inStream(self.port_a.h_outflow)),
             eq(self.port_a.Xi_outflow, inStream(self.port_b.Xi_outflow)),
             eq(self.port_b.Xi_outflow, inStream(self.port_a.Xi_outflow)),
+            eq(self.port_a.T_outflow, inStream(self.port_b.T_outflow)),
+            eq(self.port_b.T_outflow, inStream(self.port_a.T_outflow)),
         ]
 
     def flow(self, CdA: Any) -> Any:
         """Compressible two-way flow for an effective area CdA, from the port states."""
         med = medium(self.medium)
-        ha, Xa = inStream(self.port_a.h_outflow), inStream(self.port_a.Xi_outflow)
-        hb, Xb = inStream(self.port_b.h_outflow), inStream(self.port_b.Xi_outflow)
-        Ta, Tb = med.T_h(ha, Xa), med.T_h(hb, Xb)
+        Xa, Xb = inStream(self.port_a.Xi_outflow), inStream(self.port_b.Xi_outflow)
+        Ta, Tb = inStream(self.port_a.T_outflow), inStream(self.port_b.T_outflow)
         return two_way(CdA, self.port_a.p, Ta, med.R(Xa, Ta), med.gamma(Ta, Xa),
                        self.port_b.p, Tb, med.R(Xb, Tb), med.gamma(Tb, Xb), self.dp_small)
 

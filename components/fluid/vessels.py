@@ -73,7 +73,8 @@ class Volume(Component):
         dmXi = 0 * self.ports[0].m_flow * Xi
         H = 0 * self.ports[0].m_flow * h
         for port in self.ports:
-            eqs += [eq(port.p, self.p), eq(port.h_outflow, h), eq(port.Xi_outflow, Xi)]
+            eqs += [eq(port.p, self.p), eq(port.h_outflow, h), eq(port.Xi_outflow, Xi),
+                    eq(port.T_outflow, self.T)]
             mf = port.m_flow
             dm = dm + mf
             dmXi = dmXi + mf * actual_stream(mf, inStream(port.Xi_outflow), Xi,

@@ -25,7 +25,7 @@ parameters:
   runner_volume: {default: 0.15 l, description: intake runner and port of the cylinder}
 
 ports:
-  intake: runner.ports.1
+  intake: runner_entry.port_a
   exhaust: valve_ex.port_b
   crank: cyl.flange
   spark: cyl.spark_advance
@@ -43,6 +43,7 @@ components:
              C_DE: $C_DE, C_FKG: $C_FKG, C_TFS: $C_TFS, C_TLS: $C_TLS, T_wall: $T_wall,
              medium: $medium, p_start: $p_start, T_start: $T_start,
              theta_EVO: $evo, theta_IVC: $ivo + $iv_duration}
+  runner_entry: {type: Orifice, params: {A: 8 cm^2, Cd: 0.9, medium: $medium}}
   runner:
     type: Volume
     params: {V: $runner_volume, p_start: $p_start, T_start: $T_start, Xi_start: [0, 0.05],
@@ -57,6 +58,7 @@ components:
              theta_tdc: $theta_tdc, medium: $medium}
 
 connections:
+  - [runner_entry.port_b, runner.ports.1]
   - [runner.ports.2, valve_in.port_a]
   - [valve_in.port_b, cyl.intake]
   - [cyl.exhaust, valve_ex.port_a]
