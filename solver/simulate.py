@@ -171,8 +171,8 @@ class Simulator:
         if I is None:
             opts: dict[str, Any] = {"reltol": self.exp.rtol, "abstol": self.exp.atol,
                                     "max_num_steps": self.exp.max_num_steps,
-                                    **({"always_recalculate_jacobian": False}
-                                       if self.plugin == "cvodes" else {}),
+                                    # accounts (quadratures) accurate like the states
+                                    "quad_err_con": True,
                                     **self.integrator_options}
             if self.plugin == "idas":
                 opts["calc_ic"] = True

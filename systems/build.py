@@ -313,7 +313,8 @@ def build_graph(ex: Expanded) -> tuple[nx.MultiGraph, dict[str, Component], list
         if len({x.path for x in refs}) < len(refs):
             raise NetlistError("a port is connected to itself", c.where)
         for a, b in zip(refs, refs[1:]):
-            g.add_edge(a.comp, b.comp, ports=(a.path, b.path), where=c.where)
+            g.add_edge(a.comp, b.comp, ports=(a.path, b.path), where=c.where,
+                       kind="signal" if kinds <= sig | tab else next(iter(kinds)))
         refs_all.append(refs)
     if not ex.connections and len(specs) > 1:
         first = next(iter(specs.values()))

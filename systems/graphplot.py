@@ -37,10 +37,14 @@ def draw_graph(model: Any, out: Path, collapse: int | None = None) -> Path:
             g.add_node(key, label=key if key != n else f"{n}\n{d['type']}", domain=dom,
                        size=0)
         g.nodes[key]["size"] += 1
-    for a, b in g0.edges():
+    for a, b, d in g0.edges(data=True):
         ka, kb = _group(a, collapse), _group(b, collapse)
         if ka != kb:
-            g.add_edge(ka, kb)
+            sig = d.get("kind") == "signal"
+            if g.has_edge(ka, kb):
+                g.edges[ka, kb]["signal"] = g.edges[ka, kb]["signal"] and sig
+            else:
+                g.add_edge(ka, kb, signal=sig)
     n = g.number_of_nodes()
     fig, ax = plt.subplots(figsize=(min(22, 6 + 0.35 * n), min(16, 4 + 0.28 * n)), dpi=100)
     try:
@@ -49,12 +53,18 @@ def draw_graph(model: Any, out: Path, collapse: int | None = None) -> Path:
         pos = nx.spring_layout(g, seed=1)
     colors = [_COLORS.get(g.nodes[k]["domain"], "#bab0ac") for k in g]
     sizes = [900 + 250 * min(g.nodes[k]["size"], 12) for k in g]
-    nx.draw_networkx_edges(g, pos, ax=ax, alpha=0.5)
+    phys = [e for e in g.edges if not g.edges[e]["signal"]]
+    sigs = [e for e in g.edges if g.edges[e]["signal"]]
+    nx.draw_networkx_edges(g, pos, edgelist=phys, ax=ax, alpha=0.7, width=1.4)
+    nx.draw_networkx_edges(g, pos, edgelist=sigs, ax=ax, alpha=0.25, style="dashed",
+                           width=0.8)
     nx.draw_networkx_nodes(g, pos, ax=ax, node_color=colors, node_size=sizes, alpha=0.9)
     nx.draw_networkx_labels(g, pos, labels={k: g.nodes[k]["label"] for k in g}, ax=ax,
                             font_size=7)
     handles = [plt.Line2D([], [], marker="o", ls="", color=c, label=d)
                for d, c in _COLORS.items() if any(g.nodes[k]["domain"] == d for k in g)]
+    handles += [plt.Line2D([], [], color="k", lw=1.4, label="physical connection"),
+                plt.Line2D([], [], color="k", lw=0.8, ls="--", alpha=0.4, label="signal")]
     if handles:
         ax.legend(handles=handles, loc="lower left", fontsize=8, title="domain")
     ax.set_title(f"{model.path.name}: {g0.number_of_nodes()} components, "

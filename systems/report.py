@@ -77,16 +77,18 @@ def engine_report(model: Any, res: Result) -> dict[str, Any]:
             continue
         th = np.degrees(res.angle[last] - P["theta_tdc"])
         idx = analyze_cycle(th, res[f"{name}.p"][last], geom)
-        if prev is not None:
+        mf = res[f"{name}.m_inj"][last]
+        ma = res[f"{name}.m_air_in"][last]
+        d_fuel, d_air = float(mf[-1] - mf[0]), float(ma[-1] - ma[0])
+        firing = d_fuel > 0
+        if prev is not None and firing:
             thp = np.degrees(res.angle[prev] - P["theta_tdc"])
             ip = analyze_cycle(thp, res[f"{name}.p"][prev], geom)
             if abs(ip["IMEP_net"]) > 1e3:
                 imep_change.append(abs(idx["IMEP_net"] / ip["IMEP_net"] - 1.0))
-        mf = res[f"{name}.m_inj"][last]
-        ma = res[f"{name}.m_air_in"][last]
-        d_fuel, d_air = float(mf[-1] - mf[0]), float(ma[-1] - ma[0])
         fuel += d_fuel
-        air += d_air
+        if firing:
+            air += d_air         # the air of the firing cylinders (lambda)
         entry = in_units(idx)
         entry["fuel per cycle"] = {"value": d_fuel * 1e6, "unit": "mg"}
         entry["air per cycle"] = {"value": d_air * 1e6, "unit": "mg"}
@@ -120,10 +122,28 @@ def engine_report(model: Any, res: Result) -> dict[str, Any]:
     if fuel > 0 and air > 0:
         from cdasys.components.fluid.thermo import AFR_STOICH
         eng["lambda"] = {"value": air / fuel / AFR_STOICH, "unit": "1"}
+    from cdasys.components.engine.airpath import ElectricSupercharger
+    for n, c in model.components.items():
+        if isinstance(c, ElectricSupercharger) and f"{n}.P_el" in res:
+            eng[f"{n} electric power"] = {"value": _cycle_mean(res, f"{n}.P_el", last),
+                                          "unit": "W"}
+            if f"{n}.speed" in res:
+                eng[f"{n} speed"] = {"value": float(res[f"{n}.speed"][last][-1]) * 60 /
+                                     (2 * math.pi), "unit": "rpm"}
+            if f"{n}.margin" in res and float(res[f"{n}.speed"][last][-1]) > 0:
+                mg = res[f"{n}.margin"][last]
+                eng[f"{n} flow / choke flow"] = {
+                    "value": _cycle_mean(res, f"{n}.margin", last), "unit": "1",
+                    "range in the cycle": [float(mg.min()), float(mg.max())],
+                    "note": f"cycle mean; the map spans {c.param['x_surge']:g} (surge) to "
+                            "1 (choke)"}
+    for n in ("ecu.egr_rate",):
+        if n in res:
+            eng["EGR rate"] = {"value": float(res[n][last][-1]), "unit": "1"}
     if imep_change:
         eng["IMEP change"] = {"value": max(imep_change), "unit": "1",
-                              "note": "largest change of a cylinder's IMEP between the "
-                                      "last two cycles"}
+                              "note": "largest change of a firing cylinder's IMEP "
+                                      "between the last two cycles"}
         eng["converged"] = bool(max(imep_change) < 1e-3)
     out["engine"] = eng
     out["report_text"] = report_text(per_cyl, eng)

@@ -66,3 +66,41 @@ def models() -> Path:
 def cli_module():
     """The cdasys command, for module-scoped fixtures."""
     return run_cli
+
+
+def _run_model(tmp_path_factory, model: str, *sets: str) -> tuple[dict, Path]:
+    import json
+    out = tmp_path_factory.mktemp(Path(model).stem) / "run"
+    args = ["run", model, "--out", str(out), "--no-progress"]
+    for x in sets:
+        args += ["--set", x]
+    p = run_cli(*args)
+    assert p.returncode == 0, p.stderr[-3000:]
+    return json.loads((out / "summary.json").read_text()), out
+
+
+@pytest.fixture(scope="session")
+def normal_run(tmp_path_factory):
+    """`cdasys run models/normal.yaml` once per test session: (summary, run folder)."""
+    return _run_model(tmp_path_factory, "models/normal.yaml")
+
+
+@pytest.fixture(scope="session")
+def cda_run(tmp_path_factory):
+    """`cdasys run models/cda.yaml` once per test session: (summary, run folder)."""
+    return _run_model(tmp_path_factory, "models/cda.yaml")
+
+
+@pytest.fixture(scope="session")
+def timeseries():
+    """Read a run folder's timeseries.csv into {name: array} (units stripped)."""
+    def _read(folder: Path) -> dict:
+        import csv
+
+        import numpy as np
+        with open(folder / "timeseries.csv") as fh:
+            r = csv.reader(fh)
+            head = next(r)
+            data = np.array([[float(x) for x in row] for row in r])
+        return {h.rsplit(" [", 1)[0]: data[:, i] for i, h in enumerate(head)}
+    return _read

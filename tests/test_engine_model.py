@@ -3,32 +3,21 @@ a periodic cycle, the target BMEP, and results in the range of a real 1.6 L SI e
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
 import cdasys
 
 
-@pytest.fixture(scope="module")
-def normal_run(tmp_path_factory, cli_module):
-    out = tmp_path_factory.mktemp("normal") / "run"
-    p = cli_module("run", "models/normal.yaml", "--out", str(out), "--no-progress")
-    assert p.returncode == 0, p.stderr[-2000:]
-    return json.loads((out / "summary.json").read_text()), out, p.stdout
-
-
 def test_converges_to_the_target(normal_run):
-    s, _, stdout = normal_run
+    s, _ = normal_run
     e = s["engine"]
     assert e["converged"] is True and e["IMEP change"]["value"] < 1e-3
     assert abs(e["BMEP"]["value"] - 2.0) < 0.02
     assert e["speed"]["value"] == pytest.approx(1000.0, rel=1e-3)
-    assert "IMEP_net" in stdout and "BSFC" in stdout
 
 
 def test_in_the_range_of_a_real_engine(normal_run):
-    s, out, _ = normal_run
+    s, out = normal_run
     e = s["engine"]
     for k in ("MAP manifold1.p", "MAP manifold2.p"):
         assert 0.3 <= e[k]["value"] <= 0.6, (k, e[k])

@@ -30,7 +30,7 @@ def test_readme_has_the_two_setup_commands():
     blocks = re.findall(r"```(?:sh|bash)\n(.*?)```", text, re.S)
     setup = [b for b in blocks if "pip install" in b]
     assert len(setup) == 2
-    assert "cdasys run models/" in setup[0]
+    assert "cdasys run models/cda.yaml" in setup[0]
     assert "pytest" in setup[1]
     ci = (ROOT / ".ci/run").read_text()
     cmd = [ln for ln in setup[1].splitlines() if "pytest" in ln][0].strip()

@@ -2,10 +2,12 @@
 throttle, commanded valves, Chen-Flynn friction, cycle monitor and engine control, and
 the combustion analysis of pressure traces."""
 
+from .airpath import ElectricSupercharger, HeatExchanger, ThreeWayValve
 from .control import CycleMonitor, EngineControl
 from .crank import ChenFlynnFriction
 from .cylinder import Cylinder
 from .valves import CommandedValve, PoppetValve, Throttle
 
 __all__ = ["Cylinder", "PoppetValve", "Throttle", "CommandedValve", "ChenFlynnFriction",
-           "CycleMonitor", "EngineControl"]
+           "CycleMonitor", "EngineControl", "ThreeWayValve", "HeatExchanger",
+           "ElectricSupercharger"]

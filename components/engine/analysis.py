@@ -91,7 +91,7 @@ def analyze_cycle(theta_deg: np.ndarray, p: np.ndarray, geom: Geometry = PAPER_E
     Q = np.concatenate([[0.0], np.cumsum(0.5 * (dQ[1:] + dQ[:-1]) * np.diff(np.radians(tw)))])
     q_end = float(Q.max())
     out["heat_release"] = q_end
-    if q_end > 1e-3 * W_gross and q_end > 0:
+    if W_gross > 0 and q_end > 0.5 * W_gross:   # a fired cycle (not a motored one)
         imax = int(np.argmax(Q))
         qmin_i = int(np.argmin(Q[:imax + 1])) if imax > 0 else 0
         q0 = Q[qmin_i]

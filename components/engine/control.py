@@ -42,44 +42,88 @@ class CycleMonitor(SampledBlock):
 
 
 class EngineControl(SampledBlock):
-    """Engine control unit, once per engine cycle (period 720 deg):
+    """Engine control unit, once per engine cycle (period 720 deg).
 
-    - fuelling for a target equivalence ratio: the fuel of each firing cylinder for the
-      next cycle is the air it inducted in the last, scaled by the change of its intake
-      manifold pressure since the start of that cycle (speed-density with a volumetric
-      efficiency learned every cycle), / (AFR_s phi_target) (AFR_s of iso-octane with the
-      model's air, `fluid/thermo.py`);
-    - spark advance from a table over speed and BMEP (bilinear, held at the edges);
-    - a throttle loop that reaches the target BMEP: the BMEP of the last cycle from the
-      mean brake torque, BMEP = 4 pi <T_b> / V_d, and a discrete PI on the throttle angle.
+    - Operating-point set-points from tables over speed and BMEP (bilinear, held at the
+      edges), one set per mode (4: all cylinders, 2: CDA): spark advance (MBT), EGR rate,
+      intake and exhaust VVT phases, intercooler coolant set-point, supercharger speed
+      (feed-forward of the boost). `tables` in the netlist, see below.
+    - Mode: `mode` (4 or 2) at the start, switched at the cycles in `switch_cycles`
+      (a scheduled 4 -> 2 -> 4 run). In mode 2 the cylinders of `cda_cylinders` get no
+      fuel and no spark, the intake manifold valve closes and the three-way exhaust valve
+      routes their exhaust back to intake manifold 2.
+    - Fuelling for a target equivalence ratio: each firing cylinder's fuel for the next
+      cycle is the air it inducted in the last, scaled by the change of its intake
+      manifold pressure since (speed-density with a volumetric efficiency learned every
+      cycle), / (AFR_s phi_target) (AFR_s of iso-octane with the model's air).
+    - Load: a discrete PI on the throttle to the target BMEP (BMEP of the last cycle from
+      the brake torque averaged over crank angle, BMEP = 4 pi <T_b> / V_d); when the
+      throttle is fully open and the BMEP still short, a second PI raises the
+      supercharger speed above its table value (and closes the bypass).
+    - EGR: a discrete integral loop on the EGR valve to the EGR rate of the table,
+      measured over the last cycle as m_EGR / (m_EGR + m_air).
 
-    Inputs: torque (brake torque), w (crank speed), air (each cylinder's air inducted
-    since the start, size n_cyl). Outputs: throttle [rad], spark [rad], fuel [kg] (size
-    n_cyl), deac (size n_cyl), BMEP [Pa] (measured, for the record).
+    Inputs: torque (brake torque), w (crank speed), air[i] (air inducted by cylinder i
+    since the start), map[i] (its intake manifold pressure), air_flow (throttle mass
+    flow), egr_flow (EGR valve mass flow). Outputs: throttle, spark, fuel[i], deac[i],
+    egr_valve, vvt_in, vvt_ex, T_ic, boost_speed, bypass, manifold_valve, three_way, mode,
+    BMEP, egr_rate (measured).
     """
 
     n_cyl = Parameter(kind="int", default=4, description="number of cylinders")
     V_d = Parameter("m^3", 1.58e-3, "engine displacement", min=0.0, min_inclusive=False)
     BMEP_target = Parameter("Pa", 2e5, "target brake mean effective pressure")
     phi_target = Parameter("1", 1.0, "target equivalence ratio", min=0.1)
-    deactivated = Parameter("1", [0, 0, 0, 0], "1 for each deactivated cylinder",
-                            kind="array", structural=True)
+    mode = Parameter(kind="int", default=4, choices=(4, 2), description="mode at the start")
+    switch_cycles = Parameter("1", [], "cycles at which the mode switches", kind="array",
+                              structural=True)
+    cda_cylinders = Parameter("1", [1, 0, 0, 1], "1 for each cylinder deactivated in CDA",
+                              kind="array", structural=True)
     throttle_start = Parameter("rad", math.radians(8.0), "throttle angle before the loop")
     throttle_min = Parameter("rad", 0.0, "throttle limit, closed")
     throttle_max = Parameter("rad", math.radians(85.0), "throttle limit, open")
     Kp = Parameter("rad/Pa", math.radians(0.3) / 1e5, "proportional gain, per Pa of BMEP")
     Ki = Parameter("rad/Pa", math.radians(0.3) / 1e5, "integral gain per cycle")
-    spark_speeds = Parameter("rad/s", [104.72, 314.16], "speeds of the spark table",
-                             kind="array", structural=True)
-    spark_bmeps = Parameter("Pa", [2e5, 8e5], "BMEPs of the spark table", kind="array",
-                            structural=True)
-    spark_table = Parameter("rad", [0.305, 0.25, 0.4, 0.35],
-                            "spark advance, row per speed (MBT)", kind="array")
+    throttle_wot = Parameter("rad", math.radians(40.0),
+                             "throttle angle beyond which the throttle is taken as wide open "
+                             "and the boost takes over")
+    Ki_boost = Parameter("rad/s/Pa", 5000 * 2 * math.pi / 60 / 1e5,
+                         "supercharger speed per cycle and Pa of BMEP short")
+    boost_max = Parameter("rad/s", 70000 * 2 * math.pi / 60, "supercharger speed limit")
+    Ki_egr = Parameter("1", 0.15, "EGR valve opening per cycle and unit of EGR rate error")
+    egr_valve_start = Parameter("1", 0.0, "EGR valve opening before the loop")
+    op_speeds = Parameter("rad/s", [104.72, 314.16], "speeds of the tables", kind="array",
+                          structural=True)
+    op_bmeps = Parameter("Pa", [2e5, 8e5], "BMEPs of the tables", kind="array",
+                         structural=True)
+    spark_table = Parameter("rad", [0.305, 0.25, 0.4, 0.35], "spark advance (MBT), 4 cyl.",
+                            kind="array")
+    spark_table_cda = Parameter("rad", [0.305, 0.25, 0.4, 0.35], "spark advance, CDA",
+                                kind="array")
+    egr_table = Parameter("1", [0, 0, 0, 0], "EGR rate, 4 cylinders", kind="array")
+    egr_table_cda = Parameter("1", [0, 0, 0, 0], "EGR rate, CDA", kind="array")
+    vvt_in_table = Parameter("rad", [0.1745, 0.0, 0.1745, 0.0], "intake cam advance, 4 cyl.",
+                             kind="array")
+    vvt_in_table_cda = Parameter("rad", [0.1745, 0.0, 0.1745, 0.0], "intake cam, CDA",
+                                 kind="array")
+    vvt_ex_table = Parameter("rad", [0, 0, 0, 0], "exhaust cam advance, 4 cyl.", kind="array")
+    vvt_ex_table_cda = Parameter("rad", [0, 0, 0, 0], "exhaust cam advance, CDA",
+                                 kind="array")
+    T_ic_table = Parameter("K", [313.15] * 4, "intercooler set-point, 4 cyl.", kind="array")
+    T_ic_table_cda = Parameter("K", [313.15] * 4, "intercooler set-point, CDA", kind="array")
+    boost_table = Parameter("rad/s", [0, 0, 0, 0], "supercharger speed, 4 cyl.", kind="array")
+    boost_table_cda = Parameter("rad/s", [0, 0, 0, 0], "supercharger speed, CDA",
+                                kind="array")
+    throttle_table = Parameter("rad", [0, 0, 0, 0], "throttle feed-forward at a switch to "
+                               "4 cylinders (0: keep the angle)", kind="array")
+    throttle_table_cda = Parameter("rad", [0, 0, 0, 0], "throttle feed-forward at a switch "
+                                   "to CDA (0: keep the angle)", kind="array")
     fuel_start = Parameter("kg", 8e-6, "fuel per firing cylinder in the first cycle")
     stop_when_converged = Parameter(kind="bool", default=False,
                                     description="end the run at a steady state")
     bmep_tol = Parameter("Pa", 500.0, "steady state: |BMEP - target| below this")
     change_tol = Parameter("1", 5e-4, "steady state: relative BMEP change per cycle below")
+    egr_tol = Parameter("1", 0.002, "steady state: |EGR rate - target| below this")
     steady_cycles = Parameter(kind="int", default=3,
                               description="steady state: for this many cycles in a row")
     torque = RealInput("N*m", "brake torque")
@@ -87,44 +131,91 @@ class EngineControl(SampledBlock):
     air = RealInput("kg", "air inducted by each cylinder since the start", size=4)
     map = RealInput("Pa", "intake manifold pressure of each cylinder (0: not measured)",
                     size=4, default=0.0)
+    air_flow = RealInput("kg/s", "fresh air mass flow (throttle)", default=0.0)
+    egr_flow = RealInput("kg/s", "EGR mass flow", default=0.0)
     throttle = RealOutput("rad", "throttle angle")
     spark = RealOutput("rad", "spark advance")
     fuel = RealOutput("kg", "fuel per cycle for each cylinder", size=4)
     deac = RealOutput("1", "deactivation of each cylinder", size=4)
+    egr_valve = RealOutput("1", "EGR valve opening command")
+    vvt_in = RealOutput("rad", "intake cam phase (advance)")
+    vvt_ex = RealOutput("rad", "exhaust cam phase (advance)")
+    T_ic = RealOutput("K", "intercooler coolant set-point")
+    boost_speed = RealOutput("rad/s", "supercharger speed command")
+    bypass = RealOutput("1", "supercharger bypass valve command")
+    manifold_valve = RealOutput("1", "intake manifold valve command")
+    three_way = RealOutput("1", "three-way exhaust valve command (1: recirculate)")
+    mode_out = RealOutput("1", "mode: 4 or 2 cylinders")
     BMEP = RealOutput("Pa", "BMEP of the last cycle")
+    egr_rate = RealOutput("1", "EGR rate of the last cycle")
+
+    # -- tables and modes -----------------------------------------------------------
+    def _table(self, name: str, mode: int, w: float, bmep: float) -> float:
+        P = self.param
+        key = name + ("_cda" if mode == 2 else "")
+        ws, bs = np.asarray(P["op_speeds"]), np.asarray(P["op_bmeps"])
+        tab = np.asarray(P[key], dtype=float).reshape(len(ws), len(bs))
+        rows = [np.interp(bmep, bs, tab[i]) for i in range(len(ws))]
+        return float(np.interp(w, ws, rows))
+
+    def _mode_outputs(self, mode: int) -> dict[str, object]:
+        cda = np.asarray(self.param["cda_cylinders"], dtype=float)
+        deac = cda if mode == 2 else np.zeros_like(cda)
+        return {"deac": deac, "manifold_valve": 0.0 if mode == 2 else 1.0,
+                "three_way": 1.0 if mode == 2 else 0.0, "mode_out": float(mode)}
+
+    def _setpoints(self, mode: int, w: float) -> dict[str, float]:
+        b = self.param["BMEP_target"]
+        return {"spark": self._table("spark_table", mode, w, b),
+                "vvt_in": self._table("vvt_in_table", mode, w, b),
+                "vvt_ex": self._table("vvt_ex_table", mode, w, b),
+                "T_ic": self._table("T_ic_table", mode, w, b)}
 
     def initial_outputs(self):
         P = self.param
-        deac = np.asarray(P["deactivated"], dtype=float)
-        return {"throttle": P["throttle_start"], "spark": self._spark(104.72, P["BMEP_target"]),
-                "fuel": P["fuel_start"] * (1 - deac), "deac": deac, "BMEP": 0.0}
-
-    def _spark(self, w: float, bmep: float) -> float:
-        P = self.param
-        ws, bs = np.asarray(P["spark_speeds"]), np.asarray(P["spark_bmeps"])
-        tab = np.asarray(P["spark_table"], dtype=float).reshape(len(ws), len(bs))
-        rows = [np.interp(bmep, bs, tab[i]) for i in range(len(ws))]
-        return float(np.interp(w, ws, rows))
+        mode = int(P["mode"])
+        out = self._mode_outputs(mode)
+        deac = np.asarray(out["deac"])
+        boost = self._table("boost_table", mode, 104.72, P["BMEP_target"])
+        out.update(self._setpoints(mode, 104.72))
+        out.update({"throttle": P["throttle_start"], "fuel": P["fuel_start"] * (1 - deac),
+                    "egr_valve": P["egr_valve_start"], "boost_speed": boost,
+                    "bypass": 0.0 if boost > 0 else 1.0, "BMEP": 0.0, "egr_rate": 0.0})
+        return out
 
     def update(self, t, inputs, buffers):
         P = self.param
         st = self.state
-        deac = np.asarray(P["deactivated"], dtype=float)
+        cycle = st.get("cycle", -1) + 1
+        st["cycle"] = cycle
+        mode = int(P["mode"])
+        for c in sorted(np.asarray(P["switch_cycles"], dtype=float)):
+            if cycle >= c:
+                mode = 6 - mode                     # 4 <-> 2
+        out: dict[str, object] = self._mode_outputs(mode)
+        deac = np.asarray(out["deac"], dtype=float)
         air_now = np.asarray(inputs["air"], dtype=float)
-        tb = buffers["t"]
-        out = {"deac": deac}
         map_now = np.asarray(inputs.get("map", np.zeros(len(deac))), dtype=float)
+        tb = buffers["t"]
         if "air" not in st:            # the first sample: nothing measured yet
-            st["air"] = air_now
-            st["map"] = map_now
-            st["u"] = float(P["throttle_start"])
+            st.update(air=air_now, map=map_now, u=float(P["throttle_start"]),
+                      egr=float(P["egr_valve_start"]), boost_extra=0.0, mode=mode)
             return out
         air = air_now - st["air"]
         st["air"] = air_now
         if np.all(map_now > 0) and np.all(st["map"] > 0):
             air = air * map_now / st["map"]       # speed-density correction
         st["map"] = map_now
+        was_firing = np.asarray(st.get("firing", deac < 0.5))
+        if mode != st.get("mode") and np.any(was_firing):
+            # a switch: cylinders that fire again take the air of those that fired
+            air = np.where(was_firing, air, np.mean(air[was_firing]))
+            ff = self._table("throttle_table", mode, float(inputs["w"]), P["BMEP_target"])
+            if ff > 0:
+                st["u"] = ff               # feed-forward of the throttle for the new mode
+        st["firing"] = deac < 0.5
         fuel = np.where(deac > 0.5, 0.0, np.maximum(air, 0.0) / (AFR_STOICH * P["phi_target"]))
+        st["mode"] = mode
         span = tb[-1] - tb[0]
         ang = buffers.get("angle")
         # BMEP is the work per cycle: the torque averaged over crank angle, not time
@@ -132,18 +223,35 @@ class EngineControl(SampledBlock):
             if ang is not None else float(np.trapezoid(buffers["torque"], tb) / span)
         bmep = 4 * math.pi * T_mean / P["V_d"]
         w_mean = float(np.trapezoid(buffers["w"], tb) / span)
+        # throttle, then boost
         e = P["BMEP_target"] - bmep
         u = st["u"] + P["Ki"] * e
+        if u >= P["throttle_wot"] and (e > 0 or st["boost_extra"] > 0):
+            u = P["throttle_max"]              # wide open: the boost takes over
+            st["boost_extra"] = max(0.0, st["boost_extra"] + P["Ki_boost"] * e)
         u = min(max(u, P["throttle_min"]), P["throttle_max"])
         st["u"] = u
-        thr = min(max(u + P["Kp"] * e, P["throttle_min"]), P["throttle_max"])
-        out.update({"fuel": fuel, "throttle": thr, "BMEP": bmep,
-                    "spark": self._spark(w_mean, P["BMEP_target"])})
+        thr = u if u >= P["throttle_max"] else \
+            min(max(u + P["Kp"] * e, P["throttle_min"]), P["throttle_max"])
+        boost_ff = self._table("boost_table", mode, w_mean, P["BMEP_target"])
+        boost = min(boost_ff + st["boost_extra"], P["boost_max"])
+        # EGR
+        m_air = float(np.trapezoid(buffers["air_flow"], tb)) if "air_flow" in buffers else 0.0
+        m_egr = float(np.trapezoid(buffers["egr_flow"], tb)) if "egr_flow" in buffers else 0.0
+        rate = m_egr / (m_egr + m_air) if m_egr + m_air > 0 else 0.0
+        target = self._table("egr_table", mode, w_mean, P["BMEP_target"])
+        if target > 0 or st["egr"] > 0:
+            st["egr"] = min(max(st["egr"] + P["Ki_egr"] * (target - rate), 0.0), 1.0)
+        out.update(self._setpoints(mode, w_mean))
+        out.update({"fuel": fuel, "throttle": thr, "BMEP": bmep, "egr_rate": rate,
+                    "egr_valve": st["egr"], "boost_speed": boost,
+                    "bypass": 0.0 if boost > 0 else 1.0})
         change = abs(bmep - st.get("bmep", math.inf)) / max(abs(bmep), 1.0)
         st["bmep"] = bmep
-        steady = abs(e) < P["bmep_tol"] and change < P["change_tol"]
+        steady = abs(e) < P["bmep_tol"] and change < P["change_tol"] and \
+            abs(target - rate) < max(P["egr_tol"], 0.0)
+        pending = any(c > cycle for c in np.asarray(P["switch_cycles"], dtype=float))
         st["steady"] = st.get("steady", 0) + 1 if steady else 0
-        if P["stop_when_converged"] and st["steady"] >= P["steady_cycles"]:
-            self.request_stop(f"steady state after cycle {int(round(t / span)) if span else 0}"
-                              f": BMEP {bmep / 1e5:.4f} bar")
+        if P["stop_when_converged"] and st["steady"] >= P["steady_cycles"] and not pending:
+            self.request_stop(f"steady state after cycle {cycle}: BMEP {bmep / 1e5:.4f} bar")
         return out

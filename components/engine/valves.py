@@ -94,32 +94,35 @@ class Throttle(PartialRestriction):
 
 class CommandedValve(PartialRestriction):
     """A valve whose opening is commanded, 0 (closed) to 1 (open): the intake manifold
-    valve and the branches of the three-way exhaust valve. The effective area follows a
-    first-order actuator (time constant tau_act) from the command::
+    valve, the EGR valve, the supercharger bypass. A first-order actuator (time constant
+    tau_act) aims 5 % past the end stops and the opening is clipped to 0..1, so a closed
+    valve is closed exactly (no leak unless A_leak > 0)::
 
-        tau_act der(opening) = clip(command, 0, 1) - opening
+        tau_act der(x_act) = 0.5 + 1.1 (clip(command, 0, 1) - 0.5) - x_act
+        opening = clip(x_act, 0, 1)
         m_flow = two_way(Cd (A_open opening + A_leak), ...)
 
     Parameters:
-        A_open [m^2]: flow area fully open; Cd [1] = 0.7; A_leak [m^2] = 0.1 mm^2
+        A_open [m^2]: flow area fully open; Cd [1] = 0.7; A_leak [m^2] = 0
         tau_act [s] = 0.05: actuator time constant; opening_start [1] = 1
     """
 
     A_open = Parameter("m^2", description="flow area fully open", min=0.0,
                        min_inclusive=False)
     Cd = Parameter("1", 0.7, "discharge coefficient", min=0.0, max=1.0)
-    A_leak = Parameter("m^2", 1e-7, "leakage area when closed", min=0.0)
+    A_leak = Parameter("m^2", 0.0, "leakage area when closed", min=0.0)
     tau_act = Parameter("s", 0.05, "actuator time constant", min=0.0, min_inclusive=False)
     opening_start = Parameter("1", 1.0, "opening at the start", min=0.0, max=1.0)
     command = RealInput("1", "commanded opening, 0..1")
+    x_act = Variable("1", 1.0, "actuator state")
     opening = Variable("1", 1.0, "actual opening")
 
     def start_values(self):
-        return {"opening": self.param["opening_start"]}
+        o = self.param["opening_start"]
+        return {"x_act": 0.5 + 1.1 * (o - 0.5), "opening": o}
 
     def equations(self):
-        from ..base import der
-        cmd = fn.clip(self.command, 0.0, 1.0)
+        from .airpath import actuator_equations
         return [*self.restriction_equations(),
-                eq(self.tau_act * der(self.opening), cmd - self.opening),
+                *actuator_equations(self, self.command, self.opening),
                 eq(self.m_flow, self.flow(self.Cd * (self.A_open * self.opening + self.A_leak)))]

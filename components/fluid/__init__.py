@@ -3,11 +3,11 @@
 Ports carry pressure, mass flow, and as stream quantities specific enthalpy and the
 (fuel, burned gas) mass fractions (Modelica.Fluid conventions)."""
 
-from .cap import Cap, PressureSensor
+from .cap import Cap, MassFlowSensor, PressureSensor
 from .media import ConstantMedium, Medium, medium
 from .sources import Ambient, PressureSource
 from .valves import Orifice, PartialRestriction
 from .vessels import Volume
 
-__all__ = ["Cap", "PressureSensor", "Ambient", "PressureSource", "Volume", "Orifice",
-           "PartialRestriction", "Medium", "ConstantMedium", "medium"]
+__all__ = ["Cap", "MassFlowSensor", "PressureSensor", "Ambient", "PressureSource", "Volume",
+           "Orifice", "PartialRestriction", "Medium", "ConstantMedium", "medium"]

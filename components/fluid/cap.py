@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..base import Component, FluidPort, Port, RealOutput, eq, inStream
+from ..base import Component, FluidPort, Port, RealOutput, Variable, der, eq, inStream
 
 
 class Cap(Component):
@@ -35,3 +35,34 @@ class PressureSensor(Component):
                 eq(self.port.h_outflow, inStream(self.port.h_outflow)),
                 eq(self.port.Xi_outflow, inStream(self.port.Xi_outflow)),
                 eq(self.port.T_outflow, inStream(self.port.T_outflow))]
+
+
+class MassFlowSensor(Component):
+    """Ideal mass flow sensor between two fluid ports (no pressure drop, no storage),
+    with the totals that passed (integrals, for mass balances).
+
+    Equations: ``m_flow = port_a.m_flow``, ``port_a.m_flow + port_b.m_flow = 0``,
+    ``port_a.p = port_b.p``, the streams pass unchanged both ways, and
+    ``der(m_total) = m_flow``, ``der(mXi_total) = m_flow actualStream(Xi)``.
+    """
+
+    m_flow = RealOutput("kg/s", "mass flow from port_a to port_b")
+    m_total = Variable("kg", description="mass passed from port_a to port_b", nominal=1e-3)
+    mXi_total = Variable("kg", description="fuel and burned gas passed", size=2,
+                         nominal=1e-4)
+    port_a = Port(FluidPort)
+    port_b = Port(FluidPort)
+
+    def equations(self):
+        from .vessels import actual_stream
+        a, b = self.port_a, self.port_b
+        from .media import _k
+        Xact = actual_stream(a.m_flow, inStream(a.Xi_outflow), inStream(b.Xi_outflow),
+                             _k(a.m_flow, 1e-6, "kg/s"))
+        return [eq(self.m_flow, a.m_flow), eq(a.m_flow + b.m_flow, 0 * a.m_flow),
+                eq(der(self.m_total), self.m_flow), eq(der(self.mXi_total), self.m_flow * Xact),
+                eq(a.p, b.p),
+                eq(a.h_outflow, inStream(b.h_outflow)), eq(b.h_outflow, inStream(a.h_outflow)),
+                eq(a.Xi_outflow, inStream(b.Xi_outflow)),
+                eq(b.Xi_outflow, inStream(a.Xi_outflow)),
+                eq(a.T_outflow, inStream(b.T_outflow)), eq(b.T_outflow, inStream(a.T_outflow))]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..base import Component, FluidPort, Parameter, Port, RealInput, eq
+from ..base import Component, FluidPort, Parameter, Port, RealInput, Variable, der, eq
 from .media import MEDIA_NAMES, medium
 
 
@@ -11,7 +11,7 @@ class Ambient(Component):
     (Modelica.Fluid.Sources.Boundary_pT) with nPorts ports.
 
     Equations: ``ports[i].p = p``, ``ports[i].h_outflow = h(T, Xi)``,
-    ``ports[i].Xi_outflow = Xi``
+    ``ports[i].Xi_outflow = Xi``, ``der(m_out) = -sum_i ports[i].m_flow``
 
     Parameters:
         p [Pa] = 1.01325 bar, T [K] = 298.15, Xi [1] = (0, 0): state of the reservoir
@@ -27,14 +27,19 @@ class Ambient(Component):
     medium = Parameter(kind="str", default="engine_gas", choices=MEDIA_NAMES,
                        description="gas medium")
     ports = Port(FluidPort, size="nPorts")
+    m_out = Variable("kg", description="net mass delivered into the system since the "
+                     "start (a mass balance account)", nominal=1e-3)
 
     def equations(self):
         med = medium(self.medium)
         h = med.h(self.T, self.Xi)
         eqs = []
+        net = 0 * self.ports[0].m_flow
         for port in self.ports:
             eqs += [eq(port.p, self.p), eq(port.h_outflow, h), eq(port.Xi_outflow, self.Xi),
                     eq(port.T_outflow, self.T)]
+            net = net - port.m_flow
+        eqs.append(eq(der(self.m_out), net))
         return eqs
 
 
