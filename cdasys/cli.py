@@ -59,6 +59,8 @@ def _load(args: argparse.Namespace) -> Any:
 def cmd_run(args: argparse.Namespace) -> int:
     from cdasys.systems.run import new_run_dir, run_model
     model = _load(args)
+    if model.doc.get("study") and not args.single:
+        return _run_study(args, model)
     settings: dict[str, Any] = {}
     if args.compiled:
         settings["compiled"] = True
@@ -87,6 +89,31 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(report)
     print(f"  wrote {out}/timeseries.csv, timeseries.mat, summary.json"
           + (f", {len(s.get('plots', []))} plots" if s.get("plots") else ""))
+    return 0
+
+
+def _run_study(args: argparse.Namespace, model: Any) -> int:
+    from cdasys.systems.run import new_run_dir
+    from cdasys.systems.study import run_mhsg_study
+    out = Path(args.out) if args.out else new_run_dir(Path("runs") / Path(args.file).stem)
+    out.mkdir(parents=True, exist_ok=True)
+    spec = model.doc["study"]
+    methods = list(spec.get("methods", ["none", "paper", "limit_aware"]))
+    print(f"cdasys: {args.file} -> {out}/ (MHSG study: {', '.join(methods)})")
+    settings: dict[str, Any] = {}
+    if args.no_progress:
+        settings["progress"] = False
+    t0 = time.perf_counter()
+    s = run_mhsg_study(args.file, out, _parse_sets(getattr(args, "set", None) or []),
+                       **settings)
+    op = s.get("operating point", {})
+    print("  operating point: " + ", ".join(f"{k} {v['value']:.4g} {v['unit']}"
+                                            for k, v in op.items()))
+    print(s["report_text"])
+    print("  paper (1000 rpm, 2 bar): TD -98 %, PP -26 %, 3.54 kW; (3000 rpm, 2 bar): "
+          "TD -38 %, PP -10 %, 6.9 kW")
+    print(f"  {time.perf_counter() - t0:.1f} s; wrote {out}/summary.json, "
+          f"{len(s.get('plots', []))} plots, and a run folder per controller")
     return 0
 
 
@@ -256,6 +283,8 @@ def make_parser() -> argparse.ArgumentParser:
     r.add_argument("--compiled", action="store_true",
                    help="compile the right-hand side to C (cached by model hash)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--single", action="store_true",
+                   help="run the netlist once, without the study it describes")
     r.set_defaults(fn=cmd_run)
     c = sub.add_parser("check", help="validate a netlist and print its size, no simulation")
     c.add_argument("file")

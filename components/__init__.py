@@ -3,7 +3,7 @@
 Importing this package registers every component type (`REGISTRY`, by class name).
 """
 
-from . import electrical, engine, fluid, rotational, signal, thermal  # noqa: F401  (registration)
+from . import electrical, engine, fluid, mhsg, rotational, signal, thermal  # noqa: F401  (registration)
 from .base import REGISTRY, Component, SampledBlock
 
 __all__ = ["REGISTRY", "Component", "SampledBlock", "load_all"]

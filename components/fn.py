@@ -191,6 +191,15 @@ def interp(x: Any, grid: Any, values: Any) -> Any:
     if is_symbolic(x, values):
         vals = values if is_symbolic(values) else ca.DM(np.asarray(values, float).ravel())
         xc = ca.fmin(ca.fmax(x, g[0]), g[-1])
+        if len(g) <= 16:
+            # small tables as hinges, y0 + s0 (x - g0) + sum (s_i - s_i-1) max(x - g_i, 0):
+            # plain expressions whose derivatives CasADi simplifies (a call node of an
+            # interpolant keeps zero-seed derivative terms that hide linearity)
+            slopes = [(vals[i + 1] - vals[i]) / (g[i + 1] - g[i]) for i in range(len(g) - 1)]
+            y = vals[0] + slopes[0] * (xc - g[0])
+            for i in range(1, len(g) - 1):
+                y = y + (slopes[i] - slopes[i - 1]) * ca.fmax(xc - g[i], 0)
+            return y
         return _interpolant(tuple(g))(xc, vals)
     if _is_q(grid) or _is_q(x):
         _same_dims("interp", x, grid)

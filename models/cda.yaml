@@ -15,3 +15,9 @@ components:
   ecu: {params: {mode: 2, throttle_start: 8 deg, fuel_start: 15 mg}}
   manifold_valve: {params: {opening_start: 0}}
   three_way: {params: {x_start: 1}}
+
+# `cdasys run models/cda.yaml`: the engine without and with each MHSG controller
+study:
+  type: mhsg
+  controller: mhsg_ctrl
+  methods: [none, paper, limit_aware]

@@ -81,6 +81,9 @@ def convert_value(comp: str, tname: str, pname: str, decl: Parameter, value: Any
     """One parameter value from the netlist, in SI, after every check."""
     label = f"{comp} ({tname}), parameter {pname}"
     if decl.kind == "str":
+        if isinstance(value, bool):
+            raise NetlistError(f"{label}: expected text, got {value!r}", where,
+                               "YAML reads on/off/yes/no as true/false: quote the text")
         if not isinstance(value, str):
             raise NetlistError(f"{label}: expected text, got {value!r}", where)
         if decl.choices and value not in decl.choices:

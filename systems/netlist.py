@@ -30,7 +30,7 @@ from .yamlio import LDict, LList, NetlistError, load_yaml
 
 TOP_KEYS = {"description", "extends", "library", "subsystems", "parameters", "ports",
             "components", "remove", "connections", "disconnect", "experiment", "outputs",
-            "plots", "summary", "report"}
+            "plots", "summary", "report", "study"}
 COMPONENT_KEYS = {"type", "params", "start", "description"}
 
 
@@ -180,7 +180,8 @@ def _apply_overlay(base: LDict, over: LDict) -> LDict:
                     raise NetlistError(f"disconnect: the base netlist has no connection "
                                        f"{list(v[i])}", _where(v, i))
             out["connections"] = keep
-        elif k in ("experiment", "parameters", "subsystems", "ports", "summary", "report"):
+        elif k in ("experiment", "parameters", "subsystems", "ports", "summary", "report",
+                   "study"):
             out[k] = _merge(out.get(k) or _ldict(), v or _ldict())
         elif k in ("outputs", "plots", "library"):
             lst = _llist_like(out.get(k) or [])

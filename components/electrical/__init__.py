@@ -1,1 +1,5 @@
-"""Electrical domain (Modelica.Electrical.Analog)."""
+"""Electrical domain (Modelica.Electrical.Analog): pins, ground, the 48V battery."""
+
+from .basic import Battery, Ground, Resistor
+
+__all__ = ["Battery", "Ground", "Resistor"]

@@ -121,23 +121,27 @@ class TimeTable(_Source):
 
 
 class ProfileSource(_Source):
-    """Plays a profile over crank angle written by a sampled block (a TableOutput).
+    """Plays a profile over crank angle written by a sampled block (a TableOutput),
+    optionally `delay` seconds late (a dead time: the profile is read at the angle the
+    crank had `delay` ago, exact for a profile over crank angle at the current speed).
 
-    Equation: ``y = interp(wrap(angle - angle0, period), grid, table)`` where the grid has
-    n points from 0 to period (the last equal to the first for a periodic profile is not
-    needed: the table holds values at k*period/n, k = 0..n-1, and wraps).
+    Equation: ``y = interp(wrap(angle - w delay - angle0, period), grid, table)``; the
+    table holds values at k*period/n, k = 0..n-1, and wraps.
 
     Parameters:
         n [1] = 1440: number of values in the table
         period [rad] = 720 deg: the angle the table spans (one engine cycle)
         angle0 [rad] = 0: angle of the first value
+        delay [s] = 0: dead time (input w, the crank speed, needed when > 0)
     """
 
     n = Parameter(kind="int", default=1440, description="number of table values")
     period = Parameter("rad", 4 * math.pi, "angle spanned by the table", structural=True)
     angle0 = Parameter("rad", 0.0, "angle of the first table value", structural=True)
+    delay = Parameter("s", 0.0, "dead time of the profile", min=0.0)
     table = TableInput("@unit", size="n", description="the profile, from a sampled block")
     angle = RealInput("rad", "the crank angle")
+    w = RealInput("rad/s", "the crank speed (for a delay)", default=0.0)
 
     def equations(self):
         import numpy as np
@@ -145,5 +149,5 @@ class ProfileSource(_Source):
         grid = np.arange(n + 1) * per / n
         vals = fn.vertcat(*[self.table[i] for i in range(n)], self.table[0]) \
             if fn.is_symbolic(self.table) else np.append(self.table, self.table[0])
-        x = fn.wrap(self.angle - self.angle0, per)
+        x = fn.wrap(self.angle - self.w * self.delay - self.angle0, per)
         return [eq(self.y, fn.interp(x, grid, vals))]

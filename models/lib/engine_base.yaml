@@ -52,7 +52,23 @@ components:
   crank: {type: Inertia, params: {J: 0.12 kg*m^2}, start: {w: $speed}}
   friction: {type: ChenFlynnFriction, params: {V_d: 1.58 l}}
   brake: {type: TorqueSensor}
-  shaft: {type: SpringDamper, params: {c: 20000 N*m/rad, d: 30 N*m*s/rad}}
+  # 48V MHSG on the crank pulley, downstream of the brake torque sensor: the output
+  # torque is brake + ratio * T_m (minus the rotor's inertia torque)
+  pulley: {type: Pulley, params: {ratio: 2.67}}
+  rotor: {type: Inertia, params: {J: 0.005 kg*m^2}}
+  mhsg: {type: MHSG}
+  battery: {type: Battery}
+  ground: {type: Ground}
+  angle: {type: AngleSensor}
+  mhsg_cmd: {type: ProfileSource, params: {n: 1440, delay: 2 ms, unit: N*m}}
+  mhsg_ctrl:
+    type: MHSGController
+    params: {period: 720 deg, resolution: 0.5 deg, method: none, I_eff: 0.12 kg*m^2,
+             tau: 3 ms, T_d: 2 ms}
+  output: {type: TorqueSensor}
+  # a stiff, damped coupling: the dynamometer holds the speed of the operating point
+  # (its torsional mode, 205 Hz, above the engine orders that matter)
+  shaft: {type: SpringDamper, params: {c: 2e5 N*m/rad, d: 200 N*m*s/rad}}
   dyno: {type: ConstantSpeed, params: {w_fixed: $speed}}
   tach: {type: SpeedSensor}
   # control
@@ -127,8 +143,13 @@ connections:
   - [egr_meter.port_b, manifold1.ports.6]
   # crank train and load bench
   - [crank.flange_a, cyl1.crank, cyl2.crank, cyl3.crank, cyl4.crank, friction.flange, tach.flange]
-  - [crank.flange_b, brake.flange_a]
-  - [brake.flange_b, shaft.flange_a]
+  - [crank.flange_b, brake.flange_a, angle.flange]
+  - [brake.flange_b, pulley.flange_crank, output.flange_a]
+  - [pulley.flange_mhsg, rotor.flange_a]
+  - [rotor.flange_b, mhsg.flange]
+  - [mhsg.p, battery.p]
+  - [mhsg.n, battery.n, ground.p]
+  - [output.flange_b, shaft.flange_a]
   - [shaft.flange_b, dyno.flange]
   # control
   - [ecu.throttle, throttle.angle]
@@ -165,6 +186,15 @@ connections:
   - [cyl4.p_cyl, monitor.p.4]
   - [monitor.PcylMax, friction.PcylMax]
   - [monitor.N_mean, friction.N_mean]
+  # MHSG control: pressure sensors every 0.5 deg, a set-point profile per cycle
+  - [cyl1.p_cyl, mhsg_ctrl.p.1]
+  - [cyl2.p_cyl, mhsg_ctrl.p.2]
+  - [cyl3.p_cyl, mhsg_ctrl.p.3]
+  - [cyl4.p_cyl, mhsg_ctrl.p.4]
+  - [tach.w, mhsg_ctrl.w, mhsg_cmd.w]
+  - [mhsg_ctrl.profile, mhsg_cmd.table]
+  - [angle.phi, mhsg_cmd.angle]
+  - [mhsg_cmd.y, mhsg.tau_ref]
 
 experiment:
   domain: crank
@@ -174,7 +204,7 @@ experiment:
   output_angle: 0.5 deg
   rtol: 1e-6
   atol: 1e-8
-  outputs: [supercharger.speed, supercharger.margin, supercharger.P_el, cyl*.cyl.p, cyl*.cyl.V, cyl*.cyl.T, cyl*.cyl.x_b, cyl*.cyl.m, cyl*.runner.m, cyl*.valve_*.m_flow, manifold*.p,
+  outputs: [mhsg.*, mhsg_cmd.y, output.tau, battery.SOC, battery.v, rotor.w, supercharger.speed, supercharger.margin, supercharger.P_el, cyl*.cyl.p, cyl*.cyl.V, cyl*.cyl.T, cyl*.cyl.x_b, cyl*.cyl.m, cyl*.runner.m, cyl*.valve_*.m_flow, manifold*.p,
             manifold*.m, manifold*.mXi*, collector14.*, exhaust.p, charge*.p, maf.m_flow,
             egr_meter.*, egr_in_meter.*, maf.m_total, egr_pipe.m, egr_pipe.mXi*, ambient.m_out,
             cyl*.cyl.m_inj, exhaust.m, charge*.m, three_way.*, manifold_valve.opening, egr_valve.opening,
