@@ -1,6 +1,9 @@
 """Speed of the engine models, in one run: states, C compile time (fresh and cached),
 wall time per engine cycle and real-time factor (wall / simulated time) of the compiled
-path, for models/normal.yaml (and models/cda.yaml when present).
+path, for models/normal.yaml, models/cda.yaml without the MHSG controller, and the
+closed loop of models/cda.yaml with each controller (the paper's and the limit-aware
+one); the wall time split into integration, outputs on the 0.5 deg grid and the
+sampled blocks (the controllers).
 
     python benchmarks/bench_engine.py [--cycles 10]
 """
@@ -19,22 +22,22 @@ import cdasys
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def bench(path: Path, cycles: int) -> None:
+def bench(path: Path, cycles: int, extra: dict | None = None, label: str = "") -> None:
+    ov = {"experiment.cycles": cycles, "ecu.stop_when_converged": False, **(extra or {})}
     t0 = time.perf_counter()
-    m = cdasys.load(path, {"experiment.cycles": cycles, "ecu.stop_when_converged": False})
+    m = cdasys.load(path, ov)
     comp = m.compile()
     t_pipe = time.perf_counter() - t0
     sim = m.simulator(progress=False, compiled=True)
     fresh = sim.compile_time
-    sim2 = cdasys.load(path, {"experiment.cycles": cycles, "ecu.stop_when_converged": False}
-                       ).simulator(progress=False, compiled=True)
+    sim2 = cdasys.load(path, ov).simulator(progress=False, compiled=True)
     cached = sim2.compile_time
     t0 = time.perf_counter()
     res = sim2.run()
     wall = time.perf_counter() - t0
     sim_t = float(res.time[-1] - res.time[0])
     c = comp.counts()
-    print(f"{path.name}: {c['components']} components, {c['equations']} equations, "
+    print(f"{path.name}{label}: {c['components']} components, {c['equations']} equations, "
           f"{c['states']} states ({len(sim2.dyn)} in the Newton system, "
           f"{len(sim2.quad)} quadratures)")
     print(f"  load + compile pipeline {t_pipe:.2f} s; C compile {fresh:.1f} s fresh, "
@@ -42,6 +45,7 @@ def bench(path: Path, cycles: int) -> None:
     print(f"  {cycles} cycles ({sim_t:.3f} s of engine time) in {wall:.2f} s: "
           f"{wall / cycles * 1e3:.0f} ms per cycle, real-time factor {wall / sim_t:.3f} "
           f"({sim_t / wall:.2f}x real time)")
+    print("  of which " + ", ".join(f"{k} {v:.2f} s" for k, v in sim2.split.items()))
 
 
 def main() -> int:
@@ -49,10 +53,12 @@ def main() -> int:
     ap.add_argument("--cycles", type=int, default=10)
     args = ap.parse_args()
     os.environ.setdefault("CDASYS_CACHE", tempfile.mkdtemp(prefix="cdasys-bench-"))
-    for name in ("normal.yaml", "cda.yaml"):
-        p = ROOT / "models" / name
-        if p.exists():
-            bench(p, args.cycles)
+    models = ROOT / "models"
+    bench(models / "normal.yaml", args.cycles)
+    bench(models / "cda.yaml", args.cycles, label=" (no MHSG torque)")
+    for meth in ("paper", "limit_aware"):
+        bench(models / "cda.yaml", args.cycles, {"mhsg_ctrl.method": meth},
+              f" (closed loop, {meth} controller)")
     return 0
 
 

@@ -4,6 +4,8 @@
     cdasys check FILE [--set ...] [--verbose]
     cdasys components [NAME]
     cdasys graph FILE [--out FILE.png]
+    cdasys sweep FILE [--out DIR] [--jobs N] [--scheduler ADDRESS] [--set ...]
+    cdasys analyze TRACE.csv [--geometry FILE]
 
 Bad input gives one line (file:line: what is wrong (how to fix it)) and exit code 2; a
 failed simulation gives exit code 1 after writing what was computed.
@@ -24,6 +26,8 @@ EPILOG = """examples:
   cdasys check models/examples/orifice_discharge.yaml --verbose
   cdasys components Inertia
   cdasys graph models/examples/gear_train.yaml
+  cdasys sweep models/sweeps/cda_map.yaml --jobs 2
+  cdasys sweep models/sweeps/cda_map.yaml --scheduler tcp://10.0.0.5:8786
 
 Values carry units, as in netlists: --set cyl1.bore="72 mm". Run folders are never
 overwritten. Netlist format: docs/netlist.md."""
@@ -115,6 +119,32 @@ def _run_study(args: argparse.Namespace, model: Any) -> int:
     print(f"  {time.perf_counter() - t0:.1f} s; wrote {out}/summary.json, "
           f"{len(s.get('plots', []))} plots, and a run folder per controller")
     return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from cdasys.systems.sweep import load_sweep, run_sweep
+    sw = load_sweep(args.file)
+    sw.common.update(_parse_sets(getattr(args, "set", None) or []))
+    out = Path(args.out) if args.out else Path("sweeps") / Path(args.file).stem
+    print(f"cdasys: sweep {args.file} ({' x '.join(f'{len(v)} {n}' for n, _, v in sw.axes)})"
+          f" -> {out}/")
+    t0 = time.perf_counter()
+    r = run_sweep(sw, out, jobs=args.jobs, scheduler=args.scheduler,
+                  progress=not args.no_progress, retry_failed=args.retry_failed)
+    el = time.perf_counter() - t0
+    rate = r["computed"] / el * 60 if r["computed"] and el > 0 else 0.0
+    print(f"  computed {r['computed']} points, reused {r['reused']}, failed "
+          f"{len(r['failed'])}; {el:.1f} s" + (f" ({rate:.2f} points per minute)"
+                                                if rate else ""))
+    for k in r["failed"][:10]:
+        print(f"  failed: {k} (see {out}/points/{k}.json)")
+    print(f"  wrote {r['table']}" + (f" and {len(r['plots'])} maps" if r["plots"] else ""))
+    if r["interrupted"]:
+        print(f"  interrupted: the finished points are kept; run the same command again "
+              f"to compute the {r['points'] - r['reused'] - r['computed']} missing",
+              file=sys.stderr)
+        return 130
+    return 3 if r["failed"] else 0
 
 
 def cmd_check(args: argparse.Namespace) -> int:
@@ -299,6 +329,24 @@ def make_parser() -> argparse.ArgumentParser:
     g.add_argument("--out", help="PNG file (default: <name>_graph.png)")
     g.add_argument("--set", action="append", metavar="NAME=VALUE")
     g.set_defaults(fn=cmd_graph)
+    w = sub.add_parser(
+        "sweep", help="run a grid of operating points (local processes or Dask)",
+        description="Run every point of a sweep file's grid (each a full run, or the "
+        "model's MHSG study) and write sweeps/<name>/sweep.csv and maps. Each point is "
+        "written when it finishes; running again computes only what is missing. Exit "
+        "code 3 when points failed (recorded in the table), 130 when interrupted.")
+    w.add_argument("file", help="sweep file (YAML: model, grid, set)")
+    w.add_argument("--out", help="sweep folder (default: sweeps/<name>; reused to resume)")
+    w.add_argument("--jobs", "-j", type=int, default=0,
+                   help="local processes (default: the number of CPUs)")
+    w.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on a Dask cluster, e.g. tcp://host:8786 (pip install "
+                        "'dask[distributed]')")
+    w.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="override for every point (a change reruns all points)")
+    w.add_argument("--retry-failed", action="store_true", help="run failed points again")
+    w.add_argument("--no-progress", action="store_true", help="no progress bar")
+    w.set_defaults(fn=cmd_sweep)
     a = sub.add_parser(
         "analyze", help="combustion analysis of pressure traces (IMEP, MFB, ...)",
         description="Analyse cylinder pressure traces: IMEP gross and net, PMEP, PcylMax "

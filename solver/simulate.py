@@ -157,6 +157,7 @@ class Simulator:
         self.integrator_options: dict[str, Any] = {}
         self._out_maps: dict[int, ca.Function] = {}
         self.run_time = 0.0
+        self.split: dict[str, float] = {}
         self.plugin = exp.solver if exp.solver != "auto" else ("cvodes" if dae.is_ode
                                                                  else "idas")
         if self.plugin == "cvodes" and not dae.is_ode:
@@ -194,10 +195,12 @@ class Simulator:
         """Integrate from start to stop; blocks and events between segments. The wall
         time of the run (without building and compiling) is kept in `run_time`."""
         t_wall = _time.perf_counter()
+        self.split = {"outputs": 0.0, "sampled blocks": 0.0}
         try:
             return self._run(on_segment)
         finally:
             self.run_time = _time.perf_counter() - t_wall
+            self.split["integration and events"] = self.run_time - sum(self.split.values())
 
     def _run(self, on_segment: Callable[[float], None] | None = None) -> Result:
         dae, exp = self.dae, self.exp
@@ -255,9 +258,12 @@ class Simulator:
 
         def outputs_at(xs: np.ndarray, zs: np.ndarray, ts: np.ndarray, dd: np.ndarray
                        ) -> np.ndarray:
+            t_o = _time.perf_counter()
             n = xs.shape[1]
             m = self.out_map(n)
-            return m(xs[:nx_], zs if len(dae.z) else np.zeros((0, n)), p_out, dd, ts).full()
+            v = m(xs[:nx_], zs if len(dae.z) else np.zeros((0, n)), p_out, dd, ts).full()
+            self.split["outputs"] += _time.perf_counter() - t_o
+            return v
 
         if len(dae.z):
             state["z"] = self._consistent_algebraics(x, z, p, d, s0, exp.start_time)
@@ -554,7 +560,9 @@ class Simulator:
                 inputs[k] = float(vals[rows[0]]) if len(rows) == 1 else vals[rows].copy()
                 buffers[k] = A[rows[0]] if len(rows) == 1 else A[rows]
             blk.now = {"t": t, "angle": s if crank else None}  # type: ignore[attr-defined]
+            t_b = _time.perf_counter()
             outs = blk.update(t, inputs, buffers) or {}
+            self.split["sampled blocks"] += _time.perf_counter() - t_b
             for k, v in outs.items():
                 decl = blk.declarations.get(k)
                 pn = f"{name}.{k}"

@@ -124,8 +124,8 @@ def convert_value(comp: str, tname: str, pname: str, decl: Parameter, value: Any
         bad = arr < lo if decl.min_inclusive else arr <= lo
         if np.any(bad):
             rel = ">=" if decl.min_inclusive else ">"
-            raise NetlistError(f"{label} must be {rel} {lo} {U.pretty(str(U.base_unit(expected)))}"
-                               f", got {_fmt(mag)} {U.pretty(unit)}", where)
+            raise NetlistError(f"{label} must be {rel} {_fmt(lo)} {U.pretty(expected)}, got "
+                               f"{_fmt(mag)} {U.pretty(unit)}", where)
     if hi is not None and np.any(arr > hi):
         raise NetlistError(f"{label} must be <= {hi}, got {_fmt(mag)} {U.pretty(unit)}",
                            where)

@@ -21,7 +21,7 @@ from cdasys.solver import Compiled, Experiment, Result, Simulator, compile_model
 from cdasys.solver.flatten import CompileError
 
 from .build import build_graph, load_library
-from .netlist import Overrides, did_you_mean, expand, load_document
+from .netlist import At, Overrides, did_you_mean, expand, load_document
 from .yamlio import LDict, NetlistError
 
 EXPERIMENT_KEYS = {
@@ -107,7 +107,8 @@ class Model:
     # -- loading --------------------------------------------------------------------
     def _build(self) -> None:
         ov = {k: v for k, v in self._overrides.items() if not k.startswith("experiment.")}
-        exp_ov = {k[len("experiment."):]: (v, "--set") for k, v in self._overrides.items()
+        exp_ov = {k[len("experiment."):]: (v.value, v.where) if isinstance(v, At) else
+                  (v, "--set") for k, v in self._overrides.items()
                   if k.startswith("experiment.")}
         overrides = Overrides(ov)
         self.expanded = expand(self.doc, overrides)
@@ -213,7 +214,9 @@ class Model:
                 "build functions": {"value": sim.build_time, "unit": "s"},
                 "C compile": {"value": sim.compile_time, "unit": "s",
                               "cached": sim.cached},
-                "simulation": {"value": wall, "unit": "s"},
+                "simulation": {"value": wall, "unit": "s",
+                               "of which": {k: round(v, 4) for k, v in
+                                            getattr(sim, "split", {}).items()}},
             },
             "simulated time": {"value": span, "unit": "s"},
             "real-time factor": {"value": wall / span if span > 0 else None, "unit": "1",

@@ -20,7 +20,7 @@ import operator
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import pint
 
@@ -327,12 +327,21 @@ class Expanded:
     instances: dict[str, str] = field(default_factory=dict)  # subsystem path -> file
 
 
+class At(NamedTuple):
+    """An override value with the place it was written (file:line), for messages."""
+
+    value: Any
+    where: str
+
+
 class Overrides:
-    """Parameter values set from outside (command line, Python API), by full name."""
+    """Parameter values set from outside (command line, Python API, a sweep's grid), by
+    full name; a value given as `At(value, "file:line")` is reported at that place."""
 
     def __init__(self, values: dict[str, Any] | None = None, where: str = "--set"):
-        self.values: dict[str, tuple[Any, str]] = {k: (v, where) for k, v in
-                                                    (values or {}).items()}
+        self.values: dict[str, tuple[Any, str]] = {
+            k: (v.value, v.where) if isinstance(v, At) else (v, where)
+            for k, v in (values or {}).items()}
         self.used: set[str] = set()
         self.known: set[str] = set()
 

@@ -42,9 +42,18 @@ def figures(res: Result, names: list[str]) -> dict[str, Any]:
         v = res[n]
         u = res.unit(n)
         out[n] = {"final": float(v[-1]), "min": float(np.min(v)), "max": float(np.max(v)),
-                  "mean": float(np.mean(v)), "unit": U.pretty(str(U.base_unit(u)))
-                  if u not in ("1", "") else "1"}
+                  "mean": float(np.mean(v)), "unit": _short(u)}
     return out
+
+
+def _short(u: str) -> str:
+    """The SI unit of u in short symbols (kg*m^2/s^2)."""
+    if u in ("1", ""):
+        return "1"
+    try:
+        return format(U.unit(str(U.base_unit(u))), "~C").replace("**", "^") or "1"
+    except U.UnitError:
+        return U.pretty(str(U.base_unit(u)))
 
 
 def write_run(model: Model, res: Result, out: Path) -> Path:

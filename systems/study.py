@@ -70,11 +70,14 @@ UNITS = {"torque_deviation": "N*m", "peak_to_peak": "N*m", "brake_torque_deviati
 
 
 def run_mhsg_study(path: str | Path, out: Path, overrides: dict[str, Any] | None = None,
-                   **settings: Any) -> dict[str, Any]:
+                   methods: list[str] | None = None, **settings: Any) -> dict[str, Any]:
+    """Run the model once per controller method (`methods`, default: the netlist's
+    study: section), write a run folder per method under `out`, the table, summary.json
+    and the plots. Returns the summary."""
     base = load(path, overrides)
     spec = base.doc.get("study") or {}
     ctrl = str(spec.get("controller", "mhsg_ctrl"))
-    methods = list(spec.get("methods", ["none", "paper", "limit_aware"]))
+    methods = list(methods or spec.get("methods", ["none", "paper", "limit_aware"]))
     if "none" not in methods:
         methods.insert(0, "none")
     runs: dict[str, Any] = {}

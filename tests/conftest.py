@@ -86,9 +86,22 @@ def normal_run(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
-def cda_run(tmp_path_factory):
-    """`cdasys run models/cda.yaml` once per test session: (summary, run folder)."""
-    return _run_model(tmp_path_factory, "models/cda.yaml")
+def cda_study(tmp_path_factory):
+    """`cdasys run models/cda.yaml` (the main job: the MHSG study) once per test session:
+    (study summary, its folder, what it printed)."""
+    import json
+    out = tmp_path_factory.mktemp("cda") / "run"
+    p = run_cli("run", "models/cda.yaml", "--out", str(out), "--no-progress")
+    assert p.returncode == 0, p.stderr[-3000:]
+    return json.loads((out / "summary.json").read_text()), out, p.stdout
+
+
+@pytest.fixture(scope="session")
+def cda_run(cda_study):
+    """The CDA engine without the MHSG, from the main job: (summary, run folder)."""
+    import json
+    folder = cda_study[1] / "none"
+    return json.loads((folder / "summary.json").read_text()), folder
 
 
 @pytest.fixture(scope="session")

@@ -40,7 +40,7 @@ def test_spark_in_the_model_is_near_mbt(models):
             "manifold1.p_start": "0.305 bar", "manifold2.p_start": "0.305 bar"}
     imep = {}
     for spark in (13.5, 17.5, 21.5):
-        ov = dict(base, **{"ecu.spark_table": f"[{spark}, 14, 23, 20] deg"})
+        ov = dict(base, **{"ecu.spark_table": f"{[spark] * 12} deg"})
         r = cdasys.load(models / "normal.yaml", ov).simulate(progress=False)
         imep[spark] = sum(c["IMEP_net"]["value"] for c in r.summary["cylinders"].values())
     assert imep[17.5] > imep[13.5] and imep[17.5] > imep[21.5], imep

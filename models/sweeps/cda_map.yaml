@@ -1,0 +1,8 @@
+description: >
+  The MHSG control result over the CDA map (the paper's Fig. 18): torque deviation
+  reduction, peak-to-peak reduction and MHSG average power of the paper's controller and
+  of the limit-aware one, at 5 speeds x 4 BMEPs in two-cylinder mode.
+model: ../cda.yaml
+grid:
+  speed: "[1000, 1500, 2000, 2500, 3000] rpm"
+  bmep: "[2, 3, 4, 5] bar"
