@@ -78,8 +78,8 @@ class Sweep:
         return ov
 
     def settings_hash(self) -> str:
-        """What a finished point depends on besides its coordinates: the model files and
-        the shared overrides."""
+        """What a finished point depends on besides its coordinates: the model files,
+        the shared overrides and the cdasys code."""
         h = hashlib.sha256()
         h.update(json.dumps(self.common, sort_keys=True, default=str).encode())
         h.update(str(self.model).encode())
@@ -87,7 +87,22 @@ class Sweep:
         for f in sorted(folder.rglob("*.yaml")):
             h.update(f.name.encode())
             h.update(f.read_bytes())
+        h.update(code_hash().encode())
         return h.hexdigest()[:16]
+
+
+def code_hash() -> str:
+    """A hash of cdasys's own source (components, solver, systems): a point computed by
+    other code is computed again."""
+    import cdasys.components
+    import cdasys.solver
+    import cdasys.systems
+    h = hashlib.sha256()
+    for mod in (cdasys.components, cdasys.solver, cdasys.systems):
+        for d in mod.__path__:
+            for f in sorted(Path(d).rglob("*.py")):
+                h.update(f.read_bytes())
+    return h.hexdigest()[:16]
 
 
 def point_key(point: dict[str, Any]) -> str:

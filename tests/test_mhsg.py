@@ -212,3 +212,58 @@ def test_the_limits_are_what_holds_the_1000_rpm_result_back(tmp_path, cli):
     print(f"unlimited power: paper {pa['torque_deviation_reduction']:.1%}, limit-aware "
           f"{la['torque_deviation_reduction']:.1%}, peak {la['mhsg_peak_torque']:.1f} N m, "
           f"{la['mhsg_average_power'] / 1e3:.2f} kW")
+
+
+MOTORING = """
+description: The MHSG motoring at a constant torque and speed from the 48V battery.
+components:
+  shaft: {{type: ConstantSpeed, params: {{w_fixed: {w} rad/s}}}}
+  mhsg: {{type: MHSG}}
+  battery: {{type: Battery, params: {{SOC_start: 0.6}}}}
+  ground: {{type: Ground}}
+  cmd: {{type: Constant, params: {{k: {T} N*m, unit: N*m}}}}
+connections:
+  - [shaft.flange, mhsg.flange]
+  - [mhsg.p, battery.p]
+  - [mhsg.n, battery.n, ground.p]
+  - [cmd.y, mhsg.tau_ref]
+experiment: {{stop_time: 20 s, output_interval: 10 ms, rtol: 1e-9, atol: 1e-10}}
+"""
+
+
+@pytest.mark.parametrize("T", [20.0, -30.0])
+def test_electric_power_and_battery(netlist, T):
+    """Motoring and generating: the electric power is the shaft power over (or times)
+    the efficiency of the map (reference: scipy's RegularGridInterpolator on the same
+    table); the battery's charge balance dSOC/dt = -i/Q and terminal voltage
+    v = OCV(SOC) - R_i i hold; the energy the battery delivers equals the electric
+    power drawn over the run (the DC link stores next to nothing)."""
+    from scipy.interpolate import RegularGridInterpolator
+
+    from cdasys.components.electrical.basic import Battery
+    from cdasys.components.mhsg.machine import MHSG
+    w = 300.0
+    r = cdasys.load(netlist("m.yaml", MOTORING.format(w=w, T=T))).simulate(progress=False)
+    d = {k: v.default for k, v in MHSG.declarations.items() if hasattr(v, "default")}
+    eta_map = RegularGridInterpolator((d["eta_speeds"], d["eta_torques"]),
+                                      np.reshape(d["eta_table"], (4, 4)))
+    sel = r.time > 0.05                      # after the 3 ms response
+    tau_m = r["mhsg.tau_m"][sel]
+    assert np.allclose(tau_m, T, rtol=1e-6)
+    P = T * w
+    eta = float(eta_map([[w, abs(T)]])[0])
+    P_el = P / eta if P > 0 else P * eta
+    assert np.allclose(r["mhsg.P_el"][sel], P_el, rtol=1e-5)
+    b = {k: v.default for k, v in Battery.declarations.items() if hasattr(v, "default")}
+    soc, i, v, t = r["battery.SOC"], r["battery.i"], r["battery.v"], r.time
+    ocv = np.interp(soc, b["SOC_grid"], b["OCV_table"])
+    assert np.allclose(v, ocv - b["R_i"] * i, rtol=1e-9, atol=1e-9)
+    Q = b["Q"] * 3600.0
+    k0 = int(np.argmax(sel))                 # from the end of the response on
+    ii, tt = i[k0:], t[k0:]
+    charge = np.concatenate([[0.0], np.cumsum(0.5 * (ii[1:] + ii[:-1]) * np.diff(tt))])
+    assert np.allclose(soc[k0:], soc[k0] - charge / Q, atol=1e-8)
+    E_batt = np.trapezoid(v * i, t)
+    E_el = np.trapezoid(r["mhsg.P_el"], t)
+    assert E_batt == pytest.approx(E_el, rel=1e-4)
+    assert (soc[-1] < 0.6) == (T > 0)

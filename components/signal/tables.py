@@ -41,12 +41,12 @@ class LookupTable(Component):
 def bilinear(u1, u2, x1, x2, values):  # noqa: ANN001 - symbolic or pint
     """Bilinear interpolation on a rectangular grid, clamped at its edges. `values` is the
     flattened table, row-major (values[i*len(x2) + j] at x1[i], x2[j])."""
-    x1 = np.asarray(getattr(x1, "magnitude", x1), dtype=float)
-    x2 = np.asarray(getattr(x2, "magnitude", x2), dtype=float)
-    n2 = x2.size
-    # interpolate along x2 for every row, then along x1
+    n1 = np.size(getattr(x1, "magnitude", x1))
+    n2 = np.size(getattr(x2, "magnitude", x2))
+    # interpolate along x2 for every row, then along x1 (the breakpoints keep their
+    # units: interp checks them against the inputs')
     rows = []
-    for i in range(x1.size):
+    for i in range(n1):
         rows.append(fn.interp(u2, x2, values[i * n2:(i + 1) * n2]))
     col = fn.vertcat(*rows)
     return fn.interp(u1, x1, col)
