@@ -114,6 +114,11 @@ def _run_study(args: argparse.Namespace, model: Any) -> int:
     print("  operating point: " + ", ".join(f"{k} {v['value']:.4g} {v['unit']}"
                                             for k, v in op.items()))
     print(s["report_text"])
+    unconv = [m for m, e in (s.get("engine") or {}).items()
+              if isinstance(e, dict) and e.get("converged") is False]
+    if unconv:
+        print(f"  warning: not converged ({', '.join(unconv)}): the indices are of a cycle "
+              "still changing; give more experiment.cycles")
     print("  paper (1000 rpm, 2 bar): TD -98 %, PP -26 %, 3.54 kW; (3000 rpm, 2 bar): "
           "TD -38 %, PP -10 %, 6.9 kW")
     print(f"  {time.perf_counter() - t0:.1f} s; wrote {out}/summary.json, "

@@ -148,6 +148,17 @@ def study_table(runs: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def _finish(fig: Any, ax: Any, path: Path, fontsize: int, ncol: int = 1) -> str:
+    """Grid, legend, layout; save and close. Returns the file name."""
+    import matplotlib.pyplot as plt
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=fontsize, ncol=ncol)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path.name
+
+
 def study_plots(models: dict[str, Model], results: dict[str, Result], ctrl: str,
                 out: Path) -> list[str]:
     import matplotlib
@@ -167,12 +178,7 @@ def study_plots(models: dict[str, Model], results: dict[str, Result], ctrl: str,
             ax.plot(th, last_cycle(res, n) / 1e5, lw=1.1, label=f"cylinder {i}")
     ax.set(xlabel="crank angle in the cycle [deg] (0: firing TDC of cylinder 1)",
            ylabel="cylinder pressure [bar]", title="Cylinder pressures, last cycle", xlim=(0, 720))
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "cylinder_pressures.png")
-    plt.close(fig)
-    files.append("cylinder_pressures.png")
+    files.append(_finish(fig, ax, out / "cylinder_pressures.png", 8))
     # 2. torque components (the controller's estimate, Eqs. 9-13) against the sensor
     if ctrl_m:
         est = models[ctrl_m].components[ctrl].state.get("estimate")
@@ -188,12 +194,7 @@ def study_plots(models: dict[str, Model], results: dict[str, Result], ctrl: str,
             ax.set(xlabel="crank angle in the cycle [deg]", ylabel="torque [N*m]",
                    title=f"Torque components from the cylinder pressures ({ctrl_m})",
                    xlim=(0, 720))
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=8)
-            fig.tight_layout()
-            fig.savefig(out / "torque_components.png")
-            plt.close(fig)
-            files.append("torque_components.png")
+            files.append(_finish(fig, ax, out / "torque_components.png", 8))
     # 3. desired against actual MHSG torque
     fig, ax = plt.subplots(figsize=(8, 4.5), dpi=110)
     for m in results:
@@ -209,12 +210,7 @@ def study_plots(models: dict[str, Model], results: dict[str, Result], ctrl: str,
         ax.plot(th, -last_cycle(r, "mhsg.T_lim"), color="gray", lw=0.6)
     ax.set(xlabel="crank angle in the cycle [deg]", ylabel="MHSG torque at its shaft [N*m]",
            title="MHSG torque: desired, set-point and actual (grey: limits)", xlim=(0, 720))
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    fig.savefig(out / "mhsg_torque.png")
-    plt.close(fig)
-    files.append("mhsg_torque.png")
+    files.append(_finish(fig, ax, out / "mhsg_torque.png", 7, ncol=2))
     # 4. brake torque with and without the MHSG
     fig, ax = plt.subplots(figsize=(8, 4.5), dpi=110)
     for m, r in results.items():
@@ -224,10 +220,5 @@ def study_plots(models: dict[str, Model], results: dict[str, Result], ctrl: str,
     ax.set(xlabel="crank angle in the cycle [deg]",
            ylabel="brake + ratio x MHSG torque [N*m]",
            title="Engine and MHSG torque over one cycle", xlim=(0, 720))
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "torque_with_without_mhsg.png")
-    plt.close(fig)
-    files.append("torque_with_without_mhsg.png")
+    files.append(_finish(fig, ax, out / "torque_with_without_mhsg.png", 8))
     return files
