@@ -6,6 +6,8 @@
     cdasys graph FILE [--out FILE.png]
     cdasys sweep FILE [--out DIR] [--jobs N] [--scheduler ADDRESS] [--set ...]
     cdasys analyze TRACE.csv [--geometry FILE]
+    cdasys synth SPEC [--out DIR] [--jobs N] [--scheduler ADDRESS]
+    cdasys calibrate DATA [--method lsq|grid|both] [--out DIR] [--jobs N] [--scheduler ...]
 
 Bad input gives one line (file:line: what is wrong (how to fix it)) and exit code 2; a
 failed simulation gives exit code 1 after writing what was computed.
@@ -28,6 +30,8 @@ EPILOG = """examples:
   cdasys graph models/examples/gear_train.yaml
   cdasys sweep models/sweeps/cda_map.yaml --jobs 2
   cdasys sweep models/sweeps/cda_map.yaml --scheduler tcp://10.0.0.5:8786
+  cdasys synth models/calibration/synth.yaml --out data/synth
+  cdasys calibrate data/synth --method both --jobs 2
 
 Values carry units, as in netlists: --set cyl1.bore="72 mm". Run folders are never
 overwritten. Netlist format: docs/netlist.md."""
@@ -150,6 +154,44 @@ def cmd_sweep(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 130
     return 3 if r["failed"] else 0
+
+
+def _fresh(path: Path) -> Path:
+    """`path`, or path-2, path-3, ... if it exists (results are never overwritten)."""
+    if not path.exists():
+        return path
+    k = 2
+    while Path(f"{path}-{k}").exists():
+        k += 1
+    return Path(f"{path}-{k}")
+
+
+def cmd_synth(args: argparse.Namespace) -> int:
+    from cdasys.systems.synth import generate, load_spec
+    spec = load_spec(args.file)
+    out = _fresh(Path(args.out) if args.out else Path("data") / Path(args.file).stem)
+    print(f"cdasys: synth {args.file}: {len(spec.points)} points x {spec.cycles} cycles "
+          f"-> {out}/")
+    r = generate(spec, out, jobs=args.jobs, scheduler=args.scheduler)
+    print(f"  wrote {out}/dataset.yaml and {r['points']} pressure files in "
+          f"{r['wall_time']:.0f} s")
+    return 0
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from cdasys.systems.calibrate import calibrate, report_text
+    from cdasys.systems.pressure_data import load_data
+    data = load_data(args.data)
+    if args.grid_n < 2 or args.grid_levels < 1:
+        raise CliError("--grid-n must be at least 2 and --grid-levels at least 1")
+    out = _fresh(Path(args.out) if args.out else Path("calibrations") /
+                 Path(args.data).resolve().name)
+    print(f"cdasys: calibrate {args.data} ({args.method}) -> {out}/")
+    r = calibrate(data, out, method=args.method, jobs=args.jobs, scheduler=args.scheduler,
+                  grid_n=args.grid_n, grid_levels=args.grid_levels)
+    print(report_text(r))
+    print(f"  wrote {', '.join(r['files'])} in {out}/ ({r['wall_time']:.1f} s)")
+    return 0
 
 
 def cmd_check(args: argparse.Namespace) -> int:
@@ -352,6 +394,34 @@ def make_parser() -> argparse.ArgumentParser:
     w.add_argument("--retry-failed", action="store_true", help="run failed points again")
     w.add_argument("--no-progress", action="store_true", help="no progress bar")
     w.set_defaults(fn=cmd_sweep)
+    y = sub.add_parser(
+        "synth", help="write a synthetic pressure data set from the model",
+        description="Run the model at each point of a synth spec with known flame "
+        "multipliers and write a data set (dataset.yaml and one pressure CSV per point) "
+        "with cycle-to-cycle variation and sensor noise, for testing the calibration.")
+    y.add_argument("file", help="synth spec (YAML: truth, cycles, ccv, noise, points)")
+    y.add_argument("--out", help="data set folder (default: data/<spec name>)")
+    y.add_argument("--jobs", "-j", type=int, default=0,
+                   help="local processes (default: the number of CPUs)")
+    y.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler")
+    y.set_defaults(fn=cmd_synth)
+    c = sub.add_parser(
+        "calibrate", help="fit the flame multipliers to measured cylinder pressure",
+        description="Fit C_DE, C_FKG, C_TFS and C_TLS to a pressure data set (a folder "
+        "with dataset.yaml, docs/calibration.md): the paper's grid search, a "
+        "least-squares fit with CasADi sensitivities, or both; parallel over operating "
+        "points. Writes calibration.json, accuracy.csv (R^2 and RMSE per mode, the "
+        "paper's Tables 3-5) and traces.png.")
+    c.add_argument("data", help="data set folder (or its dataset.yaml)")
+    c.add_argument("--method", choices=["lsq", "grid", "both"], default="lsq",
+                   help="lsq (default), grid, or both")
+    c.add_argument("--out", help="report folder (default: calibrations/<data set>)")
+    c.add_argument("--jobs", "-j", type=int, default=1,
+                   help="local processes (default 1: each point's model is small)")
+    c.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler")
+    c.add_argument("--grid-n", type=int, default=5, help="grid values per multiplier")
+    c.add_argument("--grid-levels", type=int, default=4, help="grid refinements + 1")
+    c.set_defaults(fn=cmd_calibrate)
     a = sub.add_parser(
         "analyze", help="combustion analysis of pressure traces (IMEP, MFB, ...)",
         description="Analyse cylinder pressure traces: IMEP gross and net, PMEP, PcylMax "

@@ -326,6 +326,11 @@ class Simulator:
                                   self._result(res_res, res_s, res_t,
                                                failed="interrupted")) from None
         prog.close()
+        #: the state where the run ended, after the events and blocks of that instant
+        #: (scaled states x/x_nom with time last in the crank domain, algebraics, held
+        #: values, independent variable, time): to continue from, or to differentiate
+        self.final_state = {"x": state["x"].copy(), "z": state["z"].copy(),
+                            "d": state["d"].copy(), "s": cur, "t": t_cur}
         return self._result(res_res, res_s, res_t)
 
     def _where(self, t: float, s: float) -> str:

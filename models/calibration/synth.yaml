@@ -1,0 +1,26 @@
+description: >
+  Synthetic pressure data of cylinder 2 with known flame multipliers (not the defaults),
+  for testing the combustion calibration: ten operating points in both modes (speed,
+  load, dilution and spark varied; the paper calibrated over 50 points), 100 cycles
+  each with cycle-to-cycle variation and sensor noise. `cdasys synth` writes the data
+  set, `cdasys calibrate` fits the multipliers back.
+truth: {C_DE: 1.15, C_FKG: 1.5, C_TFS: 0.85, C_TLS: 1.3}
+cycles: 100
+ccv: 0.03          # per-cycle log-normal spread of C_TFS and C_FKG
+noise: 0.02 bar    # pressure sensor noise (standard deviation per 0.5 deg sample)
+seed: 1
+cylinder: 2
+points:
+  n1000_b2_4cyl: {model: ../normal.yaml, speed: 1000 rpm, bmep: 2 bar}
+  n2000_b4_4cyl: {model: ../normal.yaml, speed: 2000 rpm, bmep: 4 bar}
+  n3000_b6_4cyl: {model: ../normal.yaml, speed: 3000 rpm, bmep: 6 bar}
+  n2000_b4_egr15: {model: ../normal.yaml, speed: 2000 rpm, bmep: 4 bar,
+                   set: {ecu.egr_table: "[0.15, 0.15, 0.15, 0.15,  0.15, 0.15, 0.15, 0.15,  0.15, 0.15, 0.15, 0.15]"}}
+  n1000_b4_4cyl: {model: ../normal.yaml, speed: 1000 rpm, bmep: 4 bar}
+  n3000_b2_4cyl: {model: ../normal.yaml, speed: 3000 rpm, bmep: 2 bar}
+  n1000_b2_egr15: {model: ../normal.yaml, speed: 1000 rpm, bmep: 2 bar,
+                   set: {ecu.egr_table: "[0.15, 0.15, 0.15, 0.15,  0.15, 0.15, 0.15, 0.15,  0.15, 0.15, 0.15, 0.15]"}}
+  n2000_b4_late: {model: ../normal.yaml, speed: 2000 rpm, bmep: 4 bar,
+                  set: {ecu.spark_table: "[10, 10, 10, 10,  10, 10, 10, 10,  10, 10, 10, 10] deg"}}
+  n1000_b2_cda: {model: ../cda.yaml, speed: 1000 rpm, bmep: 2 bar}
+  n2000_b4_cda: {model: ../cda.yaml, speed: 2000 rpm, bmep: 4 bar}
