@@ -187,8 +187,16 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     out = _fresh(Path(args.out) if args.out else Path("calibrations") /
                  Path(args.data).resolve().name)
     print(f"cdasys: calibrate {args.data} ({args.method}) -> {out}/")
+    ccv: float | str = "auto"
+    if args.ccv != "auto":
+        try:
+            ccv = float(args.ccv)
+        except ValueError:
+            raise CliError(f"--ccv {args.ccv}: write auto or a number, e.g. 0.03") from None
+        if ccv < 0:
+            raise CliError("--ccv must not be negative")
     r = calibrate(data, out, method=args.method, jobs=args.jobs, scheduler=args.scheduler,
-                  grid_n=args.grid_n, grid_levels=args.grid_levels)
+                  grid_n=args.grid_n, grid_levels=args.grid_levels, ccv=ccv)
     print(report_text(r))
     print(f"  wrote {', '.join(r['files'])} in {out}/ ({r['wall_time']:.1f} s)")
     return 0
@@ -421,6 +429,10 @@ def make_parser() -> argparse.ArgumentParser:
     c.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler")
     c.add_argument("--grid-n", type=int, default=5, help="grid values per multiplier")
     c.add_argument("--grid-levels", type=int, default=4, help="grid refinements + 1")
+    c.add_argument("--ccv", default="auto",
+                   help="cycle-to-cycle spread sigma in the model of the mean cycle: auto "
+                        "(estimated from the data, default) or a number (0: the plain "
+                        "mean)")
     c.set_defaults(fn=cmd_calibrate)
     a = sub.add_parser(
         "analyze", help="combustion analysis of pressure traces (IMEP, MFB, ...)",

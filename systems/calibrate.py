@@ -331,13 +331,22 @@ def lsq_fit(prob: Problem, w: Workers, start: np.ndarray | None = None,
 def _fit(prob: Problem, w: Workers, meth: str, ccv: float | str, grid_n: int,
          grid_levels: int, log: Any) -> dict[str, Any]:
     """One method, with sigma estimated at the start and again at the fit until it
-    changes by less than 2 % (each new sigma refits from the last result)."""
+    changes by less than 2 % (each new sigma refits from the last result). Least
+    squares starts with the plain mean-cycle fit (sigma 0: one run per point and
+    evaluation), whose result is near enough to estimate sigma well."""
     C = np.ones(len(MULTIPLIERS))
     auto = ccv == "auto"
+    total = {"model_runs": 0, "sensitivity_runs": 0, "wall_time": 0.0}
+    if auto and meth == "lsq":
+        prob.sigma = 0.0
+        log(f"  {meth}: the plain mean cycle first (sigma 0)")
+        r0 = lsq_fit(prob, w, start=C, log=log)
+        for k in total:
+            total[k] += r0[k]
+        C = np.array([r0["multipliers"][m] for m in MULTIPLIERS])
     prob.sigma = prob.estimate_ccv(C, w) if auto else float(ccv)
     sigmas = [prob.sigma]
     r: dict[str, Any] = {}
-    total = {"model_runs": 0, "sensitivity_runs": 0, "wall_time": 0.0}
     for rnd in range(4):
         log(f"  {meth}: cycle-to-cycle sigma {prob.sigma:.4f}"
             + (" (estimated from the spread of PcylMax and MFB50)" if auto else ""))

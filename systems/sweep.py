@@ -473,16 +473,23 @@ def write_maps(sweep: Sweep, out: Path) -> list[str]:
                 Z = z.reshape(len(v0), len(v1), -1)[:, :, 0].T
                 X, Y = np.meshgrid(v0, v1)
                 if len(v0) > 1 and len(v1) > 1 and np.isfinite(Z).sum() >= 4:
-                    cs = ax.contourf(X, Y, np.ma.masked_invalid(Z), levels=12,
-                                     vmin=vmin, vmax=vmax, cmap="viridis")
+                    # the same levels in every panel: the controllers compare by colour
+                    lv = np.linspace(vmin, vmax if vmax > vmin else vmin + 1.0, 13)
+                    cs = ax.contourf(X, Y, np.ma.masked_invalid(Z), levels=lv,
+                                     vmin=vmin, vmax=vmax, cmap="viridis", extend="both")
                     fig.colorbar(cs, ax=ax, label=label)
                 else:
                     sc = ax.scatter(X.ravel(), Y.ravel(), c=Z.ravel(), vmin=vmin, vmax=vmax,
                                     cmap="viridis", s=80)
                     fig.colorbar(sc, ax=ax, label=label)
                 for xi, yi, zi in zip(X.ravel(), Y.ravel(), Z.ravel()):
+                    # labels at the edges lean inwards, so that none is cut off
+                    ha = ("left" if xi == min(v0) else "right" if xi == max(v0)
+                          else "center")
+                    va = ("bottom" if yi == min(v1) else "top" if yi == max(v1)
+                          else "center")
                     ax.annotate("x" if not np.isfinite(zi) else f"{zi:.0f}" if abs(zi) >= 10
-                                else f"{zi:.1f}", (xi, yi), ha="center", va="center",
+                                else f"{zi:.1f}", (xi, yi), ha=ha, va=va,
                                 fontsize=7, color="w")
                 ax.set(xlabel=f"{n0} [{u0}]", ylabel=f"{n1} [{u1}]")
             else:
@@ -492,8 +499,9 @@ def write_maps(sweep: Sweep, out: Path) -> list[str]:
                 ax.grid(alpha=0.3)
             ax.set_title(f"{label.split(' [')[0]}: {m.replace('_', '-')} controller",
                          fontsize=10)
-        fig.suptitle(f"{sweep.description or sweep.path.stem} ({', '.join(ax_names)})",
-                     fontsize=10)
+        import textwrap
+        title = f"{sweep.description or sweep.path.stem} ({', '.join(ax_names)})"
+        fig.suptitle("\n".join(textwrap.wrap(title, 60 * len(meths))), fontsize=9)
         fig.tight_layout()
         name = f"map_{key}.png"
         fig.savefig(out / name)
