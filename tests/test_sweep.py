@@ -101,7 +101,9 @@ def test_interrupted_sweep_keeps_every_finished_point(tmp_path, how, cli):
     """Kill the sweep (SIGKILL of its process group, or Ctrl-C = SIGINT) after two
     points; the second run computes exactly the missing points, and the final table
     equals an uninterrupted run's."""
-    f = _sweep(tmp_path, stop=8.0)
+    # points of a few seconds each: the signal must come while points are left, also
+    # on a loaded machine where this process may wait a second to be scheduled
+    f = _sweep(tmp_path, stop=30.0)
     out = tmp_path / "out"
     proc = _start(f, out)
     _wait_for_points(out, 2, proc)
