@@ -152,7 +152,8 @@ def _finish(fig: Any, ax: Any, path: Path, fontsize: int, ncol: int = 1) -> str:
     """Grid, legend, layout; save and close. Returns the file name."""
     import matplotlib.pyplot as plt
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=fontsize, ncol=ncol)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=fontsize, ncol=ncol)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
@@ -195,7 +196,7 @@ def study_plots(models: dict[str, Model], results: dict[str, Result], ctrl: str,
                    title=f"Torque components from the cylinder pressures ({ctrl_m})",
                    xlim=(0, 720))
             files.append(_finish(fig, ax, out / "torque_components.png", 8))
-    # 3. desired against actual MHSG torque
+    # 3. desired against actual MHSG torque (when a controller ran)
     fig, ax = plt.subplots(figsize=(8, 4.5), dpi=110)
     for m in results:
         if m == "none":
@@ -210,7 +211,10 @@ def study_plots(models: dict[str, Model], results: dict[str, Result], ctrl: str,
         ax.plot(th, -last_cycle(r, "mhsg.T_lim"), color="gray", lw=0.6)
     ax.set(xlabel="crank angle in the cycle [deg]", ylabel="MHSG torque at its shaft [N*m]",
            title="MHSG torque: desired, set-point and actual (grey: limits)", xlim=(0, 720))
-    files.append(_finish(fig, ax, out / "mhsg_torque.png", 7, ncol=2))
+    if ctrl_m:
+        files.append(_finish(fig, ax, out / "mhsg_torque.png", 7, ncol=2))
+    else:
+        plt.close(fig)
     # 4. brake torque with and without the MHSG
     fig, ax = plt.subplots(figsize=(8, 4.5), dpi=110)
     for m, r in results.items():
