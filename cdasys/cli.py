@@ -181,12 +181,6 @@ def cmd_synth(args: argparse.Namespace) -> int:
 def cmd_calibrate(args: argparse.Namespace) -> int:
     from cdasys.systems.calibrate import calibrate, report_text
     from cdasys.systems.pressure_data import load_data
-    data = load_data(args.data)
-    if args.grid_n < 2 or args.grid_levels < 1:
-        raise CliError("--grid-n must be at least 2 and --grid-levels at least 1")
-    out = _fresh(Path(args.out) if args.out else Path("calibrations") /
-                 Path(args.data).resolve().name)
-    print(f"cdasys: calibrate {args.data} ({args.method}) -> {out}/")
     ccv: float | str = "auto"
     if args.ccv != "auto":
         try:
@@ -195,6 +189,12 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
             raise CliError(f"--ccv {args.ccv}: write auto or a number, e.g. 0.03") from None
         if ccv < 0:
             raise CliError("--ccv must not be negative")
+    data = load_data(args.data)
+    if args.grid_n < 2 or args.grid_levels < 1:
+        raise CliError("--grid-n must be at least 2 and --grid-levels at least 1")
+    out = _fresh(Path(args.out) if args.out else Path("calibrations") /
+                 Path(args.data).resolve().name)
+    print(f"cdasys: calibrate {args.data} ({args.method}) -> {out}/")
     r = calibrate(data, out, method=args.method, jobs=args.jobs, scheduler=args.scheduler,
                   grid_n=args.grid_n, grid_levels=args.grid_levels, ccv=ccv)
     print(report_text(r))

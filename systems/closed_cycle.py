@@ -111,7 +111,12 @@ class ClosedCycleSpec:
     def netlist(self) -> str:
         """The closed-cycle netlist (YAML), values in SI with their units."""
         deg = math.degrees
-        extra = "".join(f", {k}: {v!r}" for k, v in sorted(self.params.items()))
+        from cdasys.components.engine.cylinder import Cylinder
+
+        def unit(k: str) -> str:
+            u = getattr(Cylinder, k).unit
+            return "" if u in ("1", "") else f" {u}"
+        extra = "".join(f", {k}: {v!r}{unit(k)}" for k, v in sorted(self.params.items()))
         theta_ivc = deg(self.ivc) % 720.0
         return f"""description: >
   Closed part of the cycle of operating point {self.name} (IVC to EVO), for the

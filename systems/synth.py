@@ -173,13 +173,13 @@ def synth_point(name: str, model: str, overrides: dict[str, Any], truth: dict[st
         evo = float(deg(vex.param["theta_open"] - res["ecu.vvt_ex"][-1]))
         ang = deg(res.angle)
         th = deg(res[f"{c}.cyl.theta"])
-        step = 0.5
+        step = math.degrees(mod.experiment.output_angle or math.radians(0.5))
         # the last cycle whose -360..360 window (around its firing TDC) was recorded:
         # TDC (global) = angle + (720 - theta) where theta passes IVC
-        after = np.nonzero((np.abs(((th - ivc) + 360.0) % 720.0 - 360.0) < 0.5 * step
-                            + 1e-6) | False)[0]
-        cand = [i for i in after if ang[i] + (720.0 - ivc) + 360.0 <= ang[-1] + 1e-6
-                and ang[i] - ivc - 360.0 + 720.0 >= ang[0]]
+        near = np.nonzero(np.abs(((th - ivc) + 360.0) % 720.0 - 360.0)
+                          < 0.5 * step + 1e-6)[0]
+        cand = [i for i in near if ang[i] + (720.0 - ivc) + 360.0 <= ang[-1] + 1e-6
+                and ang[i] + (720.0 - ivc) - 360.0 >= ang[0]]
         if not cand:
             raise ValueError("the run is too short to record a full cycle")
         i0 = cand[-1]

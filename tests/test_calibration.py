@@ -68,6 +68,15 @@ def test_sensitivities_match_central_differences(cc):
         assert np.max(np.abs(fd - J[:, j])) < 0.01 * scale, name
 
 
+def test_other_cylinder_parameters_reach_the_model():
+    """`cylinder:` of a data set (SI values) sets the closed cycle's Cylinder: a larger
+    Woschni C2 and head area take more heat from the gas, a lower peak."""
+    base = ClosedCycle(_spec()).trace(np.ones(4))
+    cooler = ClosedCycle(_spec(params={"C2": 3.24e-3, "head_area_factor": 1.3}))
+    assert cooler.sim.dae.p0[cooler.sim.dae.p.index("cyl.C2")] == pytest.approx(3.24e-3)
+    assert cooler.trace(np.ones(4)).max() < base.max()
+
+
 def test_multipliers_move_the_peak_as_expected(cc):
     base = cc.trace(np.ones(4))
     faster = cc.trace(np.array([1.0, 1.0, 1.2, 1.0]))     # C_TFS up: earlier, higher
