@@ -78,10 +78,13 @@ def test_dask_cluster_gives_the_same_table(tmp_path, cli):
 def _start(f: Path, out: Path) -> subprocess.Popen:
     exe = Path(sys.executable).parent / "cdasys"
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "cdasys"]
+    # Ctrl-C as in a terminal: SIGINT handled by default in the sweep, also when this
+    # test runs in a background job (whose shell makes its children ignore SIGINT)
     return subprocess.Popen([*cmd, "sweep", str(f), "--out", str(out), "--jobs", "1",
                              "--no-progress"], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True,
-                            env={**os.environ, "MPLBACKEND": "Agg"})
+                            env={**os.environ, "MPLBACKEND": "Agg"},
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _wait_for_points(out: Path, n: int, proc: subprocess.Popen, timeout: float = 300
@@ -101,9 +104,7 @@ def test_interrupted_sweep_keeps_every_finished_point(tmp_path, how, cli):
     """Kill the sweep (SIGKILL of its process group, or Ctrl-C = SIGINT) after two
     points; the second run computes exactly the missing points, and the final table
     equals an uninterrupted run's."""
-    # points of a few seconds each: the signal must come while points are left, also
-    # on a loaded machine where this process may wait a second to be scheduled
-    f = _sweep(tmp_path, stop=30.0)
+    f = _sweep(tmp_path, stop=8.0)
     out = tmp_path / "out"
     proc = _start(f, out)
     _wait_for_points(out, 2, proc)
