@@ -156,20 +156,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 3 if r["failed"] else 0
 
 
-def _fresh(path: Path) -> Path:
-    """`path`, or path-2, path-3, ... if it exists (results are never overwritten)."""
-    if not path.exists():
-        return path
-    k = 2
-    while Path(f"{path}-{k}").exists():
-        k += 1
-    return Path(f"{path}-{k}")
-
-
 def cmd_synth(args: argparse.Namespace) -> int:
+    from cdasys.systems.run import new_run_dir
     from cdasys.systems.synth import generate, load_spec
     spec = load_spec(args.file)
-    out = _fresh(Path(args.out) if args.out else Path("data") / Path(args.file).stem)
+    out = new_run_dir(Path(args.out) if args.out else Path("data") / Path(args.file).stem)
     print(f"cdasys: synth {args.file}: {len(spec.points)} points x {spec.cycles} cycles "
           f"-> {out}/")
     r = generate(spec, out, jobs=args.jobs, scheduler=args.scheduler)
@@ -181,6 +172,7 @@ def cmd_synth(args: argparse.Namespace) -> int:
 def cmd_calibrate(args: argparse.Namespace) -> int:
     from cdasys.systems.calibrate import calibrate, report_text
     from cdasys.systems.pressure_data import load_data
+    from cdasys.systems.run import new_run_dir
     ccv: float | str = "auto"
     if args.ccv != "auto":
         try:
@@ -192,8 +184,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     data = load_data(args.data)
     if args.grid_n < 2 or args.grid_levels < 1:
         raise CliError("--grid-n must be at least 2 and --grid-levels at least 1")
-    out = _fresh(Path(args.out) if args.out else Path("calibrations") /
-                 Path(args.data).resolve().name)
+    out = new_run_dir(Path(args.out) if args.out else Path("calibrations") /
+                      Path(args.data).resolve().name)
     print(f"cdasys: calibrate {args.data} ({args.method}) -> {out}/")
     r = calibrate(data, out, method=args.method, jobs=args.jobs, scheduler=args.scheduler,
                   grid_n=args.grid_n, grid_levels=args.grid_levels, ccv=ccv)
@@ -351,6 +343,16 @@ def _geometry(args: argparse.Namespace) -> Any:
     return Geometry(vals["bore"], vals["stroke"], vals["rod"], vals["cr"])
 
 
+def _worker_options(p: argparse.ArgumentParser, jobs: int = 0,
+                    jobs_help: str = "local processes (default: the number of CPUs)"
+                    ) -> None:
+    """--jobs and --scheduler of the commands that run on workers."""
+    p.add_argument("--jobs", "-j", type=int, default=jobs, help=jobs_help)
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on a Dask cluster, e.g. tcp://host:8786 (pip install "
+                        "'dask[distributed]')")
+
+
 def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="cdasys", formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -392,11 +394,7 @@ def make_parser() -> argparse.ArgumentParser:
         "code 3 when points failed (recorded in the table), 130 when interrupted.")
     w.add_argument("file", help="sweep file (YAML: model, grid, set)")
     w.add_argument("--out", help="sweep folder (default: sweeps/<name>; reused to resume)")
-    w.add_argument("--jobs", "-j", type=int, default=0,
-                   help="local processes (default: the number of CPUs)")
-    w.add_argument("--scheduler", metavar="ADDRESS",
-                   help="run on a Dask cluster, e.g. tcp://host:8786 (pip install "
-                        "'dask[distributed]')")
+    _worker_options(w)
     w.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="override for every point (a change reruns all points)")
     w.add_argument("--retry-failed", action="store_true", help="run failed points again")
@@ -409,9 +407,7 @@ def make_parser() -> argparse.ArgumentParser:
         "with cycle-to-cycle variation and sensor noise, for testing the calibration.")
     y.add_argument("file", help="synth spec (YAML: truth, cycles, ccv, noise, points)")
     y.add_argument("--out", help="data set folder (default: data/<spec name>)")
-    y.add_argument("--jobs", "-j", type=int, default=0,
-                   help="local processes (default: the number of CPUs)")
-    y.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler")
+    _worker_options(y)
     y.set_defaults(fn=cmd_synth)
     c = sub.add_parser(
         "calibrate", help="fit the flame multipliers to measured cylinder pressure",
@@ -424,9 +420,8 @@ def make_parser() -> argparse.ArgumentParser:
     c.add_argument("--method", choices=["lsq", "grid", "both"], default="lsq",
                    help="lsq (default), grid, or both")
     c.add_argument("--out", help="report folder (default: calibrations/<data set>)")
-    c.add_argument("--jobs", "-j", type=int, default=1,
-                   help="local processes (default 1: each point's model is small)")
-    c.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler")
+    _worker_options(c, jobs=1,
+                    jobs_help="local processes (default 1: each point's model is small)")
     c.add_argument("--grid-n", type=int, default=5, help="grid values per multiplier")
     c.add_argument("--grid-levels", type=int, default=4, help="grid refinements + 1")
     c.add_argument("--ccv", default="auto",

@@ -20,6 +20,7 @@ with `connect("dut.flange_b", "load.flange_a")`.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from cdasys.solver import Result, Simulator, compile_model
@@ -86,3 +87,18 @@ class Bench:
         exp.progress = False
         return Simulator(self.compile(), exp).run()
 
+
+
+def isentropic_mass_flow(CdA: float, p0: float, T0: float, pT: float, gamma: float,
+                         R: float) -> float:
+    """Heywood (1988) Eqs. C.8 and C.9: the mass flow (kg/s) of an ideal gas through a
+    restriction of effective area CdA (m^2) from stagnation state (p0 [Pa], T0 [K]) to
+    the throat pressure pT [Pa], choked below the critical pressure ratio. An
+    independent reference for tests of orifices and valves."""
+    pr = pT / p0
+    crit = (2 / (gamma + 1)) ** (gamma / (gamma - 1))
+    if pr <= crit:
+        return CdA * p0 / math.sqrt(R * T0) * math.sqrt(gamma) * (
+            2 / (gamma + 1)) ** ((gamma + 1) / (2 * (gamma - 1)))
+    return CdA * p0 / math.sqrt(R * T0) * pr ** (1 / gamma) * math.sqrt(
+        2 * gamma / (gamma - 1) * (1 - pr ** ((gamma - 1) / gamma)))

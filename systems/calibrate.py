@@ -37,7 +37,14 @@ import numpy as np
 
 from cdasys.components.engine.analysis import analyze_cycle
 
-from .closed_cycle import CCV_VARIED, MULTIPLIERS, ClosedCycleSpec, ccv_nodes, closed_cycle
+from .closed_cycle import (
+    CCV_VARIED,
+    MULTIPLIERS,
+    ClosedCycleSpec,
+    ccv_nodes,
+    closed_cycle,
+    splice,
+)
 from .parallel import Workers
 from .pressure_data import PressureData, PressurePoint
 
@@ -65,13 +72,15 @@ def task_sse(spec: ClosedCycleSpec, p_meas: np.ndarray, combos: np.ndarray,
 
 def task_residual(spec: ClosedCycleSpec, p_meas: np.ndarray, C: np.ndarray, jac: bool,
                   sigma: float = 0.0) -> dict[str, Any]:
-    """The point's residual r_k (and its Jacobian from forward sensitivities)."""
+    """The point's residual r_k, or (jac) its Jacobian from forward sensitivities: that
+    of the trace at C, also when the residual is the mean over the cycle-to-cycle
+    nodes (they differ by O(sigma^2); a Gauss-Newton step needs no more, and one
+    sensitivity run instead of one per node saves most of the time)."""
     t0 = time.perf_counter()
     cc = closed_cycle(spec)
     w = 1.0 / (1e5 * math.sqrt(len(p_meas)))
     if jac:
-        tr, J = cc.mean_trace_and_jacobian(C, sigma)
-        return {"r": (tr - p_meas) * w, "J": J * w, "time": time.perf_counter() - t0}
+        return {"J": cc.trace_and_jacobian(C)[1] * w, "time": time.perf_counter() - t0}
     return {"r": (cc.mean_trace(C, sigma) - p_meas) * w, "time": time.perf_counter() - t0}
 
 
@@ -100,11 +109,7 @@ def task_ccv_gradient(spec: ClosedCycleSpec, C: np.ndarray, theta: np.ndarray,
         for sgn in (1, -1):
             Cj = np.array(C, dtype=float)
             Cj[j] *= math.exp(sgn * h)
-            th, p = cc.full(Cj)
-            pm = p_mean.copy()
-            inside = (theta >= th[0] - 1e-9) & (theta <= th[-1] + 1e-9)
-            pm[inside] = np.interp(theta[inside], th, p)
-            a = analyze_cycle(theta, pm, geom)
+            a = analyze_cycle(theta, splice(theta, p_mean, *cc.full(Cj)), geom)
             vals.append([a["PcylMax"] / 1e5, a["MFB50"]])
         g[:, col] = (np.array(vals[0]) - np.array(vals[1])) / (2 * h)
     return g
@@ -274,7 +279,6 @@ def lsq_fit(prob: Problem, w: Workers, start: np.ndarray | None = None,
                                     for k, (sp, pm) in enumerate(zip(prob.specs,
                                                                      prob.meas))])
         counts["sens"] += len(out)                 # one sensitivity run per point
-        counts["runs"] += len(out) * nodes if nodes > 1 else 0   # and the mean trace
         rows = []
         for k, o in enumerate(out):
             Ck = point_C(C, U, k)
@@ -383,10 +387,8 @@ def point_metrics(pt: PressurePoint, th_model: np.ndarray, p_model: np.ndarray,
     """The indices of the measured mean cycle and of the model's (the measured cycle
     with its closed part replaced by the model's)."""
     theta, p = pt.theta, pt.mean
-    pm = p.copy()
-    inside = (theta >= th_model[0] - 1e-9) & (theta <= th_model[-1] + 1e-9)
-    pm[inside] = np.interp(theta[inside], th_model, p_model)
-    return {"measured": analyze_cycle(theta, p, geom), "model": analyze_cycle(theta, pm, geom)}
+    return {"measured": analyze_cycle(theta, p, geom),
+            "model": analyze_cycle(theta, splice(theta, p, th_model, p_model), geom)}
 
 
 def accuracy_table(data: PressureData, per_point: list[dict[str, Any]]

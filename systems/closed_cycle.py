@@ -215,21 +215,22 @@ class ClosedCycle:
         f, w = ccv_nodes(sigma)
         return sum(wk * self.trace(np.asarray(C) * fk) for fk, wk in zip(f, w))
 
-    def mean_trace_and_jacobian(self, C: Any, sigma: float = 0.0
-                                ) -> tuple[np.ndarray, np.ndarray]:
-        """The mean trace and, as its Jacobian, that of the trace at C (the mean's
-        differs from it by O(sigma^2); a Gauss-Newton step needs no more, and one
-        sensitivity run instead of one per node saves most of the time)."""
-        t, J = self.trace_and_jacobian(C)
-        if sigma <= 0:
-            return t, J
-        return self.mean_trace(C, sigma), J
-
     def full(self, C: Any, sigma: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Angles (deg, local) and pressure (Pa) from IVC to EVO (the mean over the
         cycle-to-cycle distribution when sigma > 0)."""
         th = np.degrees(np.concatenate([self.theta_pre, self.theta_post]))
         return th, np.concatenate([self.p_pre, self.mean_trace(C, sigma)])
+
+
+def splice(theta: np.ndarray, p_cycle: np.ndarray, th_closed: np.ndarray,
+           p_closed: np.ndarray) -> np.ndarray:
+    """The full cycle p_cycle over theta (deg) with its closed part replaced by the
+    closed cycle (th_closed in deg, p_closed): what the analysis of a model cycle and
+    the synthetic data use outside IVC-EVO is the measured (or engine) trace."""
+    out = np.array(p_cycle, dtype=float)
+    inside = (theta >= th_closed[0] - 1e-9) & (theta <= th_closed[-1] + 1e-9)
+    out[inside] = np.interp(theta[inside], th_closed, p_closed)
+    return out
 
 
 # -- worker side: models cached per process ---------------------------------------------

@@ -39,6 +39,22 @@ def did_you_mean(name: str, options: list[str] | set[str]) -> str | None:
     return f"did you mean '{m[0]}'?" if m else None
 
 
+def load_sections(path: str | Path, keys: set[str], shape: str,
+                  section: str = "section") -> LDict:
+    """A YAML file that is a mapping of known sections (sweep files, synth specs):
+    `shape` says what it should be when it is not a mapping; an unknown section is an
+    error at its line with a "did you mean"."""
+    doc = load_yaml(Path(path), str(path))
+    if not isinstance(doc, LDict):
+        raise NetlistError(shape, f"{path}:1")
+    for k in doc:
+        if k not in keys:
+            raise NetlistError(f"unknown {section} '{k}'", doc.where(k),
+                               did_you_mean(k, keys) or
+                               f"sections: {', '.join(sorted(keys))}")
+    return doc
+
+
 # ----------------------------------------------------------------------- documents
 
 

@@ -114,7 +114,8 @@ class PressureData:
         return [pt.spec(self.geometry, self.T_wall, self.params) for pt in self.points]
 
 
-def _quantity(raw: Any, unit: str, where: str, what: str) -> float:
+def si_value(raw: Any, unit: str, where: str, what: str) -> float:
+    """A single value with a unit of `unit`'s dimension, in SI (errors at `where`)."""
     try:
         mag, u = U.parse_quantity(raw)
     except U.UnitError as exc:
@@ -206,7 +207,7 @@ def load_data(folder: str | Path) -> PressureData:
                 continue
             raise NetlistError(f"engine.{k} is missing", eng.where(),
                                f"add {k}: <value with unit>")
-        ev[k] = _quantity(eng[k], unit, eng.where(k), f"engine.{k}")
+        ev[k] = si_value(eng[k], unit, eng.where(k), f"engine.{k}")
     geom = Geometry(ev["bore"], ev["stroke"], ev["rod"], ev["cr"])
     params: dict[str, float] = {}
     cyl = doc.get("cylinder") or {}
@@ -220,7 +221,7 @@ def load_data(folder: str | Path) -> PressureData:
         if par is None or not hasattr(par, "unit") or k in MULTIPLIERS:
             raise NetlistError(f"cylinder.{k} is not a parameter of Cylinder that the "
                                "calibration may set", where)
-        params[k] = _quantity(raw, par.unit, where, f"cylinder.{k}")
+        params[k] = si_value(raw, par.unit, where, f"cylinder.{k}")
     pts = doc.get("points")
     if not isinstance(pts, LDict) or not pts:
         raise NetlistError("no points: section", doc.where("points") if "points" in doc
@@ -237,7 +238,7 @@ def load_data(folder: str | Path) -> PressureData:
                     vals[k] = math.nan
                     continue
                 raise NetlistError(f"point {name}: {k} is missing", where)
-            vals[k] = _quantity(pd[k], unit, pd.where(k), f"point {name}: {k}")
+            vals[k] = si_value(pd[k], unit, pd.where(k), f"point {name}: {k}")
         if not -2 * math.pi < vals["ivc"] < 0:
             raise NetlistError(f"point {name}: ivc must be local, between -720 and 0 deg "
                                "(0 = firing TDC)", pd.where("ivc"))

@@ -38,7 +38,7 @@ from typing import Any
 
 from cdasys.components import units as U
 
-from .yamlio import LDict, NetlistError, load_yaml
+from .yamlio import LDict, NetlistError
 
 SWEEP_KEYS = {"description", "model", "grid", "set", "methods"}
 # the columns of the table per controller (from the study's indices)
@@ -114,16 +114,10 @@ def point_key(point: dict[str, Any]) -> str:
 
 
 def load_sweep(path: str | Path) -> Sweep:
+    from .netlist import load_sections
     p = Path(path)
-    doc = load_yaml(p, str(path))
-    if not isinstance(doc, LDict):
-        raise NetlistError("a sweep file is a mapping with model: and grid:", f"{path}:1")
-    for k in doc:
-        if k not in SWEEP_KEYS:
-            from .netlist import did_you_mean
-            raise NetlistError(f"unknown sweep section '{k}'", doc.where(k),
-                               did_you_mean(k, SWEEP_KEYS) or
-                               f"sections: {', '.join(sorted(SWEEP_KEYS))}")
+    doc = load_sections(p, SWEEP_KEYS, "a sweep file is a mapping with model: and grid:",
+                        "sweep section")
     if "model" not in doc or not isinstance(doc["model"], str):
         raise NetlistError("the sweep names no model", f"{path}:1",
                            "add model: <netlist file>, relative to the sweep file")

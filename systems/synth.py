@@ -38,10 +38,9 @@ from typing import Any
 
 import numpy as np
 
-from cdasys.components import units as U
-
-from .closed_cycle import CCV_VARIED, MULTIPLIERS, ClosedCycle, ClosedCycleSpec
-from .yamlio import LDict, NetlistError, load_yaml
+from .closed_cycle import CCV_VARIED, MULTIPLIERS, ClosedCycle, ClosedCycleSpec, splice
+from .pressure_data import si_value
+from .yamlio import LDict, NetlistError
 
 SPEC_KEYS = {"description", "truth", "cycles", "ccv", "noise", "seed", "cylinder", "points"}
 
@@ -61,16 +60,9 @@ class SynthSpec:
 
 
 def load_spec(path: str | Path) -> SynthSpec:
+    from .netlist import load_sections
     p = Path(path)
-    doc = load_yaml(p, str(p))
-    if not isinstance(doc, LDict):
-        raise NetlistError("a synth spec is a mapping with truth: and points:", f"{p}:1")
-    for k in doc:
-        if k not in SPEC_KEYS:
-            from .netlist import did_you_mean
-            raise NetlistError(f"unknown section '{k}'", doc.where(k),
-                               did_you_mean(k, SPEC_KEYS) or
-                               f"sections: {', '.join(sorted(SPEC_KEYS))}")
+    doc = load_sections(p, SPEC_KEYS, "a synth spec is a mapping with truth: and points:")
     truth_raw = doc.get("truth") or {}
     truth = {}
     for m in MULTIPLIERS:
@@ -85,8 +77,7 @@ def load_spec(path: str | Path) -> SynthSpec:
                                f"the multipliers: {', '.join(MULTIPLIERS)}")
     noise = 2000.0
     if "noise" in doc:
-        mag, u = _q(doc["noise"], doc.where("noise"), "noise", "Pa")
-        noise = mag
+        noise = si_value(doc["noise"], "Pa", doc.where("noise"), "noise")
     pts = doc.get("points")
     if not isinstance(pts, LDict) or not pts:
         raise NetlistError("no points: section", f"{p}:1",
@@ -121,16 +112,6 @@ def load_spec(path: str | Path) -> SynthSpec:
     return SynthSpec(p, truth, points, cycles, num("ccv", 0.03, float), noise,
                      num("seed", 1, int), num("cylinder", 2, int),
                      str(doc.get("description") or ""))
-
-
-def _q(raw: Any, where: str, what: str, unit: str) -> tuple[float, str]:
-    try:
-        mag, u = U.parse_quantity(raw)
-    except U.UnitError as exc:
-        raise NetlistError(f"{what}: {exc}", where) from None
-    if not U.check_dimension(u, unit):
-        raise NetlistError(f"{what}: expected a value in {unit}, got '{raw}'", where)
-    return float(U.to_si(mag, u)), u
 
 
 # -- one point (in a worker) ---------------------------------------------------------
@@ -204,20 +185,15 @@ def synth_point(name: str, model: str, overrides: dict[str, Any], truth: dict[st
         rng = np.random.default_rng(seed)
         C0 = np.array([truth[k] for k in MULTIPLIERS])
         out = np.empty((cycles, len(theta)))
-        mults = []
         for i in range(cycles):
             C = C0.copy()
             if ccv > 0:
                 for j in CCV_VARIED:
                     C[j] *= math.exp(ccv * rng.standard_normal())
-            mults.append(C.tolist())
             thc, pc = cc.full(C)
             if not np.all(np.isfinite(pc)):
                 raise ValueError(f"the closed cycle failed for multipliers {C}")
-            p = p_eng.copy()
-            inside = (theta >= thc[0] - 1e-9) & (theta <= thc[-1] + 1e-9)
-            p[inside] = np.interp(theta[inside], thc, pc)
-            out[i] = p + noise * rng.standard_normal(len(theta))
+            out[i] = splice(theta, p_eng, thc, pc) + noise * rng.standard_normal(len(theta))
         point = {
             "mode": int(round(float(res["ecu.mode_out"][-1]))),
             "speed": f"{speed * 30 / math.pi:.3f} rpm",
@@ -231,8 +207,9 @@ def synth_point(name: str, model: str, overrides: dict[str, Any], truth: dict[st
         }
         return {"ok": True, "point": point, "theta": theta, "cycles": out,
                 "geometry": geom, "T_wall": float(P["T_wall"]),
+                # how far the closed cycle (true multipliers) is from the engine's trace
                 "engine_closed_error": float(np.max(np.abs(
-                    np.interp(theta[inside], thc, cc.full(C0)[1]) - p_eng[inside]))),
+                    splice(theta, p_eng, *cc.full(C0)) - p_eng))),
                 "wall_time": time.perf_counter() - t0}
     except KeyboardInterrupt:
         raise

@@ -14,7 +14,7 @@ from cdasys.components.engine import geometry as geo
 from cdasys.components.engine.analysis import Geometry, analyze_cycle
 from cdasys.components.fluid.media import medium
 from cdasys.components.fluid.thermo import AFR_STOICH, lower_heating_value
-from cdasys.testing import Bench
+from cdasys.testing import Bench, isentropic_mass_flow
 
 B, S, L, CR = 0.072, 0.097, 0.1522, 12.0
 
@@ -187,16 +187,6 @@ def test_multipliers_move_the_burn_as_expected(netlist, name, lo, hi, earlier):
         assert (b[0.9] - b[0.1]) < (a[0.9] - a[0.1])   # and a shorter burn
 
 
-def heywood_mass_flow(CdA, p0, T0, pT, gamma, Rg):
-    pr = pT / p0
-    crit = (2 / (gamma + 1)) ** (gamma / (gamma - 1))
-    if pr <= crit:
-        return CdA * p0 / math.sqrt(Rg * T0) * math.sqrt(gamma) * (
-            2 / (gamma + 1)) ** ((gamma + 1) / (2 * (gamma - 1)))
-    return CdA * p0 / math.sqrt(Rg * T0) * pr ** (1 / gamma) * math.sqrt(
-        2 * gamma / (gamma - 1) * (1 - pr ** ((gamma - 1) / gamma)))
-
-
 @pytest.mark.parametrize("pa, pb", [(1.2e5, 1.0e5), (3e5, 1e5), (0.4e5, 1e5), (1e5, 0.3e5)])
 def test_poppet_valve_flow_against_the_isentropic_nozzle(pa, pb):
     """At full lift (cam at the middle of its opening), both directions, choked and not."""
@@ -210,8 +200,8 @@ def test_poppet_valve_flow_against_the_isentropic_nozzle(pa, pb):
     x = Lmax / D
     CdA = 2 * 0.744 * x / (x + 0.0275) * math.pi * D * Lmax
     g, Rg = 1004.5 / (1004.5 - 287.05), 287.05
-    ref = heywood_mass_flow(CdA, pa, 320, pb, g, Rg) if pa > pb else \
-        -heywood_mass_flow(CdA, pb, 290, pa, g, Rg)
+    ref = isentropic_mass_flow(CdA, pa, 320, pb, g, Rg) if pa > pb else \
+        -isentropic_mass_flow(CdA, pb, 290, pa, g, Rg)
     assert r["dut.lift"][-1] == pytest.approx(Lmax, rel=1e-9)
     assert r["dut.m_flow"][-1] == pytest.approx(ref, rel=1e-6)
 
@@ -228,5 +218,5 @@ def test_throttle_area_and_flow():
             + 1e-6
         assert r["dut.A"][-1] == pytest.approx(A, rel=1e-12)
         g = 1004.5 / (1004.5 - 287.05)
-        ref = heywood_mass_flow(0.8 * A, 1e5, 298, 0.4e5, g, 287.05)
+        ref = isentropic_mass_flow(0.8 * A, 1e5, 298, 0.4e5, g, 287.05)
         assert r["dut.m_flow"][-1] == pytest.approx(ref, rel=1e-6)

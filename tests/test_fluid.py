@@ -10,21 +10,15 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import cdasys
-from cdasys.testing import Bench
+from cdasys.testing import Bench, isentropic_mass_flow
 
 CP, R = 1004.5, 287.05
 GAMMA = CP / (CP - R)
 
 
-def heywood_mass_flow(CdA, p0, T0, pT, gamma=GAMMA, Rg=R):
-    """Heywood (1988) Eqs. C.8 and C.9: compressible flow through a restriction."""
-    pr = pT / p0
-    crit = (2 / (gamma + 1)) ** (gamma / (gamma - 1))
-    if pr <= crit:
-        return CdA * p0 / math.sqrt(Rg * T0) * math.sqrt(gamma) * (
-            2 / (gamma + 1)) ** ((gamma + 1) / (2 * (gamma - 1)))
-    return CdA * p0 / math.sqrt(Rg * T0) * pr ** (1 / gamma) * math.sqrt(
-        2 * gamma / (gamma - 1) * (1 - pr ** ((gamma - 1) / gamma)))
+def heywood_mass_flow(CdA, p0, T0, pT):
+    """Heywood (1988) Eqs. C.8 and C.9 for air with constant properties."""
+    return isentropic_mass_flow(CdA, p0, T0, pT, GAMMA, R)
 
 
 @pytest.mark.parametrize("pa, pb", [(3.0e5, 1.0e5), (1.2e5, 1.0e5), (1.0e5, 4.0e5),
