@@ -186,7 +186,12 @@ class Simulator:
     def out_map(self, n: int) -> ca.Function:
         m = self._out_maps.get(n)
         if m is None:
-            m = self.out.map(n)
+            # called numerically, a Map of an external function is about 8x slower than
+            # the same Map inside an MX Function (measured: 510 ms against 64 ms for
+            # 1440 points of the CDA model): wrap it
+            ins = [ca.MX.sym(self.out.name_in(i), self.out.sparsity_in(i).size1(),
+                             n if i in (0, 1, 4) else 1) for i in range(self.out.n_in())]
+            m = ca.Function(f"out_map{n}", ins, [self.out.map(n)(*ins)])
             self._out_maps[n] = m
         return m
 
