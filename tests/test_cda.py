@@ -24,14 +24,29 @@ def test_cda_mode_at_1000_rpm_2_bar(cda_run, normal_run, timeseries):
     assert e["MAP manifold1.p"]["value"] > e4["MAP manifold1.p"]["value"] + 0.1
     assert e["BSFC"]["value"] < e4["BSFC"]["value"]
     print(f"BSFC: 4 cylinders {e4['BSFC']['value']:.1f} g/kWh, CDA {e['BSFC']['value']:.1f}")
-    # mass in the closed loop of cylinders 1 and 4: conserved to 1e-9 per cycle
+    # mass in the closed loop of cylinders 1 and 4 (manifold 2, cylinders, runners,
+    # collector): it changes only by the leaks of the closed manifold valve (into the loop,
+    # port_a -> port_b) and of the closed branch of the three-way valve (m_a: out of it)
     ts = timeseries(out)
     loop = sum(ts[n] for n in ("cyl1.cyl.m", "cyl4.cyl.m", "cyl1.runner.m", "cyl4.runner.m",
                                "manifold2.m", "collector14.m"))
+    def integral(y: np.ndarray) -> np.ndarray:     # trapezoid on the 0.5 deg grid
+        return np.concatenate([[0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(ts["time"]))])
+
+    m_in, m_out = ts["manifold_valve.m_flow"], ts["three_way.m_a"]
+    net, gross = integral(m_in - m_out), integral(abs(m_in) + abs(m_out))
     a = ts["crank angle"]
     for c in range(3, int(a[-1] // CYCLE)):
         i, j = np.argmin(abs(a - c * CYCLE)), np.argmin(abs(a - (c + 1) * CYCLE))
-        assert abs(loop[j] / loop[i] - 1) < 1e-9
+        through = gross[j] - gross[i]
+        assert through > 1e-3 * loop[i]     # the leaks carry a measurable flow
+        # to the accuracy of the trapezoid rule on the pulsating leak flows
+        assert abs((loop[j] - loop[i]) - (net[j] - net[i])) < 1e-3 * through
+    # the leaks hold the loop between manifold 1 and the exhaust (docs/mhsg.md)
+    last = a > a[-1] - CYCLE
+    p_loop, p_man, p_exh = (float(np.mean(ts[n][last])) for n in ("manifold2.p",
+                                                                  "manifold1.p", "exhaust.p"))
+    assert p_man < p_loop < p_exh
 
 
 def test_four_cylinder_mode_is_the_single_engine(normal_run):

@@ -220,3 +220,27 @@ def test_throttle_area_and_flow():
         g = 1004.5 / (1004.5 - 287.05)
         ref = isentropic_mass_flow(0.8 * A, 1e5, 298, 0.4e5, g, 287.05)
         assert r["dut.m_flow"][-1] == pytest.approx(ref, rel=1e-6)
+
+
+@pytest.mark.parametrize("leak", [0.0, 2e-6])
+def test_three_way_valve_branches_and_leak(leak):
+    """Routed to out_b (x = 1): the open branch flows as an orifice of Cd (A + A_leak),
+    the closed one as an orifice of Cd A_leak, here backwards (its outlet is at the
+    higher pressure), and exactly nothing without a leak."""
+    A, Cd = 10e-4, 0.7
+    b = Bench("ThreeWayValve", A=f"{A} m^2", A_leak=f"{leak} m^2", x_start=1,
+              medium="air_const")
+    b.attach("inlet", "Ambient", p="0.73 bar", T="410 K", medium="air_const")
+    b.attach("out_a", "Ambient", p="1.01 bar", T="800 K", medium="air_const")
+    b.attach("out_b", "Ambient", p="0.70 bar", T="300 K", medium="air_const")
+    b.attach("command", "Constant", k="1")
+    r = b.simulate("1 ms")
+    g, Rg = 1004.5 / (1004.5 - 287.05), 287.05
+    assert r["dut.x"][-1] == 1.0
+    ref_b = isentropic_mass_flow(Cd * (A + leak), 0.73e5, 410, 0.70e5, g, Rg)
+    assert r["dut.m_b"][-1] == pytest.approx(ref_b, rel=1e-6)
+    if leak == 0.0:
+        assert r["dut.m_a"][-1] == 0.0
+    else:
+        ref_a = -isentropic_mass_flow(Cd * leak, 1.01e5, 800, 0.73e5, g, Rg)
+        assert r["dut.m_a"][-1] == pytest.approx(ref_a, rel=1e-6)

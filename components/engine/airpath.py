@@ -37,16 +37,19 @@ class ThreeWayValve(Component):
 
     command = 0 routes the inlet to out_a (the main exhaust), 1 to out_b (back to intake
     manifold 2: the closed loop of the deactivated cylinders). Two restrictions share the
-    inlet, with areas A (1 - x) and A x (x the actuator position, first order, exactly
-    0 or 1 at the end stops), isentropic flow both ways, no storage::
+    inlet, with areas A (1 - x) + A_leak and A x + A_leak (x the actuator position, first
+    order, exactly 0 or 1 at the end stops; A_leak the leakage of a closed branch, e.g. past
+    the flap's seat), isentropic flow both ways, no storage::
 
-        m_a = two_way(Cd A (1 - x), inlet -> out_a),  m_b = two_way(Cd A x, inlet -> out_b)
+        m_a = two_way(Cd (A (1 - x) + A_leak), inlet -> out_a)
+        m_b = two_way(Cd (A x + A_leak), inlet -> out_b)
         inlet.m_flow = m_a + m_b,  out_a.m_flow = -m_a,  out_b.m_flow = -m_b
         streams pass through; what flows back into the inlet is the mix of the outlets'
         reverse flows (weights smooth in the flows)
 
     Parameters:
         A [m^2]: flow area of a branch fully open; Cd [1] = 0.7; tau_act [s] = 0.05
+        A_leak [m^2] = 0: leakage area of a closed branch (0: it closes exactly)
         x_start [1] = 0: actuator position at the start
     """
 
@@ -54,6 +57,7 @@ class ThreeWayValve(Component):
                   min_inclusive=False)
     Cd = Parameter("1", 0.7, "discharge coefficient", min=0.0, max=1.0)
     tau_act = Parameter("s", 0.05, "actuator time constant", min=0.0, min_inclusive=False)
+    A_leak = Parameter("m^2", 0.0, "leakage area of a closed branch", min=0.0)
     x_start = Parameter("1", 0.0, "position at the start (0: to out_a)", min=-0.05, max=1.05)
     medium = Parameter(kind="str", default="engine_gas", choices=MEDIA_NAMES,
                        description="gas medium")
@@ -87,8 +91,10 @@ class ThreeWayValve(Component):
         wsum = wa + wb + ms
         return [
             *actuator_equations(self, self.command, self.x),
-            eq(self.m_a, flow(self.Cd * self.A * (1.0 - self.x), i.p, Ti, Xi, a.p, Ta, Xa)),
-            eq(self.m_b, flow(self.Cd * self.A * self.x, i.p, Ti, Xi, b.p, Tb, Xb)),
+            eq(self.m_a, flow(self.Cd * (self.A * (1.0 - self.x) + self.A_leak),
+                              i.p, Ti, Xi, a.p, Ta, Xa)),
+            eq(self.m_b, flow(self.Cd * (self.A * self.x + self.A_leak),
+                              i.p, Ti, Xi, b.p, Tb, Xb)),
             eq(i.m_flow, self.m_a + self.m_b),
             eq(a.m_flow, -self.m_a),
             eq(b.m_flow, -self.m_b),

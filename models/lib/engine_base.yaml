@@ -207,7 +207,7 @@ experiment:
   outputs: [mhsg.*, mhsg_cmd.y, output.tau, battery.SOC, battery.v, rotor.w, supercharger.speed, supercharger.margin, supercharger.P_el, cyl*.cyl.p, cyl*.cyl.V, cyl*.cyl.T, cyl*.cyl.x_b, cyl*.cyl.m, cyl*.runner.m, cyl*.valve_*.m_flow, manifold*.p,
             manifold*.m, manifold*.mXi*, collector14.*, exhaust.p, charge*.p, maf.m_flow,
             egr_meter.*, egr_in_meter.*, maf.m_total, egr_pipe.m, egr_pipe.mXi*, ambient.m_out,
-            cyl*.cyl.m_inj, exhaust.m, charge*.m, three_way.*, manifold_valve.opening, egr_valve.opening,
+            cyl*.cyl.m_inj, exhaust.m, charge*.m, three_way.*, manifold_valve.opening, manifold_valve.m_flow, egr_valve.opening,
             supercharger.*, brake.tau, crank.w, friction.tau, ecu.*, monitor.*]
 
 report:
