@@ -350,11 +350,15 @@ def _run_local(jobs: int, todo: list[int], args: Callable[[int], tuple],
             except KeyboardInterrupt:
                 # stop the workers now; the pool's manager thread then reports the lost
                 # processes, which is expected here and not shown
+                # (the processes are taken before shutdown, which forgets them: else the
+                # interpreter's exit waits for the points they are running when only
+                # this process got the signal)
                 import threading
                 threading.excepthook = lambda _args: None
-                ex.shutdown(wait=False, cancel_futures=True)
-                for p in list((getattr(ex, "_processes", None) or {}).values()):
+                procs = list((getattr(ex, "_processes", None) or {}).values())
+                for p in procs:
                     p.terminate()
+                ex.shutdown(wait=False, cancel_futures=True)
                 raise
             if broken:
                 remaining += [futs[f] for f in pending]

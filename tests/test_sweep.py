@@ -4,6 +4,7 @@ is recorded and the sweep goes on."""
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import os
 import signal
@@ -75,12 +76,12 @@ def test_dask_cluster_gives_the_same_table(tmp_path, cli):
     assert env_path == os.environ.get("PYTHONPATH")
 
 
-def _start(f: Path, out: Path) -> subprocess.Popen:
+def _start(f: Path, out: Path, jobs: int = 1) -> subprocess.Popen:
     exe = Path(sys.executable).parent / "cdasys"
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "cdasys"]
     # Ctrl-C as in a terminal: SIGINT handled by default in the sweep, also when this
     # test runs in a background job (whose shell makes its children ignore SIGINT)
-    return subprocess.Popen([*cmd, "sweep", str(f), "--out", str(out), "--jobs", "1",
+    return subprocess.Popen([*cmd, "sweep", str(f), "--out", str(out), "--jobs", str(jobs),
                              "--no-progress"], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True,
                             env={**os.environ, "MPLBACKEND": "Agg"},
@@ -124,6 +125,25 @@ def test_interrupted_sweep_keeps_every_finished_point(tmp_path, how, cli):
     full = cli("sweep", str(f), "--out", str(tmp_path / "full"), "--no-progress")
     assert full.returncode == 0
     assert _table(out) == _table(tmp_path / "full")
+
+
+def test_sigint_to_the_sweep_alone_stops_its_workers(tmp_path):
+    """SIGINT to the sweep process only (`kill -INT`, a batch system's cancel), not to
+    its workers: it stops them and exits at once instead of waiting for their points
+    (each of which runs for minutes here)."""
+    f = _sweep(tmp_path, stop=2000.0)
+    out = tmp_path / "out"
+    proc = _start(f, out, jobs=2)
+    try:
+        time.sleep(8.0)                            # the workers are on their first points
+        assert proc.poll() is None, proc.communicate()
+        os.kill(proc.pid, signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)    # nothing left behind if it hangs
+    assert proc.returncode == 130, stderr
+    assert "interrupted" in stderr and "Traceback" not in stderr
 
 
 def test_a_failed_point_is_recorded_and_the_sweep_goes_on(tmp_path, cli):
