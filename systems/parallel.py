@@ -47,6 +47,11 @@ class Workers:
 
     def __exit__(self, *exc: Any) -> None:
         if self._pool is not None:
+            if exc[0] is not None:
+                # on an error or an interrupt the workers stop now (taken before shutdown,
+                # which forgets them), not after the tasks they are running
+                for p in list((getattr(self._pool, "_processes", None) or {}).values()):
+                    p.terminate()
             self._pool.shutdown(wait=exc[0] is None, cancel_futures=True)
         if self._client is not None:
             self._client.close()

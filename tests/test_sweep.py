@@ -169,3 +169,19 @@ def test_bad_sweep_file_is_one_line(tmp_path, cli):
     f.write_text(f"model: {ROOT / 'models/cda.yaml'}\ngrids: {{speed: '[1000] rpm'}}\n")
     p = cli("sweep", str(f))
     assert p.returncode == 2 and "did you mean 'grid'" in p.stderr
+
+
+def test_workers_stop_their_tasks_on_an_error():
+    """An error (or an interrupt) in the `with Workers(...)` block of the calibration
+    stops the worker processes now: the program exits without waiting for the tasks
+    they run (here a 120 s sleep beside a task that fails at once)."""
+    code = ("import time\n"
+            "from cdasys.systems.parallel import Workers\n"
+            "try:\n"
+            "    with Workers(2) as w:\n"
+            "        w.map(time.sleep, [('not a number',), (120,)])\n"
+            "except TypeError:\n"
+            "    print('failed as expected')\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=60, cwd=ROOT)
+    assert p.returncode == 0 and "failed as expected" in p.stdout, p.stderr
