@@ -18,6 +18,15 @@ from typing import Any
 from .yamlio import NetlistError
 
 
+def stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Stop a process pool now, its running tasks too (on an error or an interrupt). The
+    processes are taken before shutdown, which forgets them: else the interpreter's exit
+    waits for their tasks when only this process got the signal."""
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        proc.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
 class Workers:
     """`with Workers(jobs, scheduler) as w: results = w.map(fn, [args, ...])`.
 
@@ -48,11 +57,9 @@ class Workers:
     def __exit__(self, *exc: Any) -> None:
         if self._pool is not None:
             if exc[0] is not None:
-                # on an error or an interrupt the workers stop now (taken before shutdown,
-                # which forgets them), not after the tasks they are running
-                for p in list((getattr(self._pool, "_processes", None) or {}).values()):
-                    p.terminate()
-            self._pool.shutdown(wait=exc[0] is None, cancel_futures=True)
+                stop_pool(self._pool)       # on an error or an interrupt
+            else:
+                self._pool.shutdown(wait=True, cancel_futures=True)
         if self._client is not None:
             self._client.close()
 

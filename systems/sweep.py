@@ -350,15 +350,11 @@ def _run_local(jobs: int, todo: list[int], args: Callable[[int], tuple],
             except KeyboardInterrupt:
                 # stop the workers now; the pool's manager thread then reports the lost
                 # processes, which is expected here and not shown
-                # (the processes are taken before shutdown, which forgets them: else the
-                # interpreter's exit waits for the points they are running when only
-                # this process got the signal)
                 import threading
+
+                from .parallel import stop_pool
                 threading.excepthook = lambda _args: None
-                procs = list((getattr(ex, "_processes", None) or {}).values())
-                for p in procs:
-                    p.terminate()
-                ex.shutdown(wait=False, cancel_futures=True)
+                stop_pool(ex)
                 raise
             if broken:
                 remaining += [futs[f] for f in pending]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.integrate import cumulative_trapezoid
 
 import cdasys
 
@@ -30,11 +31,10 @@ def test_cda_mode_at_1000_rpm_2_bar(cda_run, normal_run, timeseries):
     ts = timeseries(out)
     loop = sum(ts[n] for n in ("cyl1.cyl.m", "cyl4.cyl.m", "cyl1.runner.m", "cyl4.runner.m",
                                "manifold2.m", "collector14.m"))
-    def integral(y: np.ndarray) -> np.ndarray:     # trapezoid on the 0.5 deg grid
-        return np.concatenate([[0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(ts["time"]))])
-
     m_in, m_out = ts["manifold_valve.m_flow"], ts["three_way.m_a"]
-    net, gross = integral(m_in - m_out), integral(abs(m_in) + abs(m_out))
+    # trapezoid on the 0.5 deg grid
+    net = cumulative_trapezoid(m_in - m_out, ts["time"], initial=0.0)
+    gross = cumulative_trapezoid(abs(m_in) + abs(m_out), ts["time"], initial=0.0)
     a = ts["crank angle"]
     for c in range(3, int(a[-1] // CYCLE)):
         i, j = np.argmin(abs(a - c * CYCLE)), np.argmin(abs(a - (c + 1) * CYCLE))

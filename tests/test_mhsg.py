@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import cumulative_trapezoid
 
 import cdasys
 from cdasys.components.mhsg.controller import lead_response, periodic_filter
@@ -261,7 +262,7 @@ def test_electric_power_and_battery(netlist, T):
     Q = b["Q"] * 3600.0
     k0 = int(np.argmax(sel))                 # from the end of the response on
     ii, tt = i[k0:], t[k0:]
-    charge = np.concatenate([[0.0], np.cumsum(0.5 * (ii[1:] + ii[:-1]) * np.diff(tt))])
+    charge = cumulative_trapezoid(ii, tt, initial=0.0)
     assert np.allclose(soc[k0:], soc[k0] - charge / Q, atol=1e-8)
     E_batt = np.trapezoid(v * i, t)
     E_el = np.trapezoid(r["mhsg.P_el"], t)
