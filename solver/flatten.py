@@ -38,6 +38,7 @@ from cdasys.components.base import (
     TableOutput,
     table_size,
 )
+from cdasys.components.fluid.streams import M_FLOW_SMALL, inflow
 
 from .flat import ConnectionSet, Eq, FlatSystem, Var
 
@@ -402,15 +403,17 @@ def _instantiate_one(flat: FlatSystem, path: str, comp: Component) -> None:
 
 
 def connect(flat: FlatSystem, connections: Iterable[Connection], *,
-            m_flow_small: float = 1e-7) -> FlatSystem:
+            m_flow_small: float = M_FLOW_SMALL) -> FlatSystem:
     """Step 2: connection sets -> equations.
 
     Ports joined directly or through other ports form one connection set (networkx
     connected components). For each set: potentials equal, flows sum to zero, and every
-    inStream() is the mixture of what the other ports let out, weighted by their outflow
-    (Modelica's stream connector semantics; with two ports it is exactly the other
-    port's outflow). An optional port left alone gets zero flow; inStream() of a port
-    alone is its own outflow. Signals: each input equals the one output of its set."""
+    inStream() is the mixture of what the ports let out, weighted by their smooth outflow
+    parts (Modelica's stream connector semantics away from zero flow, and exactly
+    conservative at every flow: components/fluid/streams.py; with two ports it is
+    exactly the other port's outflow). An optional port left alone gets zero flow;
+    inStream() of a port alone is its own outflow. Signals: each input equals the one
+    output of its set."""
     g = nx.Graph()
     g.add_nodes_from(flat.ports)
     where: dict[frozenset[str], str] = {}
@@ -487,10 +490,13 @@ def _connect_acausal(flat: FlatSystem, infos: list[PortInfo], where: str, eps: f
                     rhs = V[infos[others[0]].fields[fname][k]].sym
                     desc = f"connection {setname}: {ins} = {infos[others[0]].fields[fname][k]}"
                 else:
+                    # the mixture of what all ports of the set let out, weighted by their
+                    # smooth outflow parts; the port's own (near-zero) outflow included,
+                    # so the set conserves exactly (components/fluid/streams.py)
                     wsum, num = ca.SX(0), ca.SX(0)
-                    for j in others:
+                    for j in range(len(infos)):
                         mf = V[infos[j].fields[flows[0]][0]].sym
-                        wj = fn.pos(-mf, eps)
+                        wj = inflow(-mf)
                         wsum += wj
                         num += wj * V[infos[j].fields[fname][k]].sym
                     rhs = num / wsum

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from cdasys.components.base import Component
+from cdasys.components.fluid.streams import M_FLOW_SMALL
 
 from .dae import DAE, solve_blocks
 from .flat import FlatSystem
@@ -52,7 +53,7 @@ class Compiled:
 
 
 def compile_model(components: dict[str, Component], connections: list[Connection], *,
-                  check_units: bool = True, m_flow_small: float = 1e-7) -> Compiled:
+                  check_units: bool = True, m_flow_small: float = M_FLOW_SMALL) -> Compiled:
     """Run every compile step; raises CompileError (or a subclass) naming the culprit."""
     timings: dict[str, float] = {}
     stages: dict[str, Any] = {}

@@ -75,8 +75,10 @@ class Experiment:
 
 def select_outputs(names: list[str], patterns: list[str]) -> list[str]:
     sel: list[str] = []
+    known = set(names)
     for pat in patterns:
-        hits = [n for n in names if fnmatch.fnmatchcase(n, pat)]
+        # an exact name first: "v[1]" is an array element, not a character class
+        hits = [pat] if pat in known else [n for n in names if fnmatch.fnmatchcase(n, pat)]
         sel += [h for h in hits if h not in sel]
     return sel
 
@@ -393,7 +395,13 @@ class Simulator:
         dae = self.dae
         for j in due:
             comp, ev, need_idx = self.events[j]
-            new = ev.action(self._values(need_idx, vals)) or {}
+            new: dict[str, float] = {}
+            for n, v in (ev.action(self._values(need_idx, vals)) or {}).items():
+                if np.ndim(v) > 0:      # an array variable: its elements n[1], n[2], ...
+                    new.update({f"{n}[{k_ + 1}]": float(vk)
+                                for k_, vk in enumerate(np.ravel(v))})
+                else:
+                    new[n] = v
             for n, v in new.items():
                 full = f"{comp.name}.{n}"
                 if full in self._x_index:

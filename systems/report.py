@@ -39,7 +39,8 @@ def engine_outputs(model: Any) -> list[str]:
     for k in ("brake_torque", "speed", "intake_pressure"):
         v = rep.get(k)
         names += v if isinstance(v, list) else ([v] if v else [])
-    return names
+    from .accounts import account_outputs
+    return names + account_outputs(model)
 
 
 def _window(res: Result, start_deg: float, end_deg: float) -> np.ndarray:
@@ -147,6 +148,15 @@ def engine_report(model: Any, res: Result) -> dict[str, Any]:
         eng["converged"] = bool(max(imep_change) < 1e-3)
     out["engine"] = eng
     out["report_text"] = report_text(per_cyl, eng)
+    # energy, mass and species accounts of the last cycle (systems/accounts.py)
+    from .accounts import accounts, accounts_text
+    idx = np.flatnonzero(last)
+    acc = accounts(model, res, int(idx[0]), int(idx[-1]))
+    out["accounts"] = acc
+    out["energy_closure"] = acc["energy_closure"]
+    if "loop_species_closure" in acc:
+        out["loop_species_closure"] = acc["loop_species_closure"]
+    out["report_text"] += "\n" + accounts_text(acc)
     return out
 
 

@@ -20,6 +20,7 @@ from ..base import (
 )
 from ..fluid.flow import two_way
 from ..fluid.media import MEDIA_NAMES, _k, medium
+from ..fluid.streams import mixture, stream_flow
 from ..fluid.valves import PartialRestriction
 
 
@@ -44,8 +45,14 @@ class ThreeWayValve(Component):
         m_a = two_way(Cd (A (1 - x) + A_leak), inlet -> out_a)
         m_b = two_way(Cd (A x + A_leak), inlet -> out_b)
         inlet.m_flow = m_a + m_b,  out_a.m_flow = -m_a,  out_b.m_flow = -m_b
-        streams pass through; what flows back into the inlet is the mix of the outlets'
-        reverse flows (weights smooth in the flows)
+        h, Xi, T leaving at every port = the mixture of the actual inflows through the
+        three ports (stream semantics, `fluid/streams.py`: exactly conservative at every
+        flow, in every combination of flow directions)
+
+    The flow law of a branch takes its upstream state from the inlet's side when it flows
+    out of the inlet (the flap's node is fed by the inlet in normal operation; with both
+    branches flowing into the node this is an approximation of the flow rate only: what
+    each flow carries is always the exact mixture).
 
     Parameters:
         A [m^2]: flow area of a branch fully open; Cd [1] = 0.7; tau_act [s] = 0.05
@@ -85,11 +92,11 @@ class ThreeWayValve(Component):
             return two_way(CdA, pu, Tu, med.R(Xu, Tu), med.gamma(Tu, Xu), pd, Td,
                            med.R(Xd, Td), med.gamma(Td, Xd), self.dp_small)
 
-        ms = _k(self.A, 1e-6, "kg/s")
-        # reverse flows into the inlet: mixed by their smooth positive parts
-        wa, wb = fn.pos(-self.m_a, ms), fn.pos(-self.m_b, ms)
-        wsum = wa + wb + ms
-        return [
+        m_ports = [self.m_a + self.m_b, -self.m_a, -self.m_b]
+        h_mix = mixture(m_ports, [inStream(p_.h_outflow) for p_ in (i, a, b)])
+        X_mix = mixture(m_ports, [Xi, Xa, Xb])
+        T_mix = mixture(m_ports, [Ti, Ta, Tb])
+        eqs = [
             *actuator_equations(self, self.command, self.x),
             eq(self.m_a, flow(self.Cd * (self.A * (1.0 - self.x) + self.A_leak),
                               i.p, Ti, Xi, a.p, Ta, Xa)),
@@ -98,14 +105,11 @@ class ThreeWayValve(Component):
             eq(i.m_flow, self.m_a + self.m_b),
             eq(a.m_flow, -self.m_a),
             eq(b.m_flow, -self.m_b),
-            eq(a.h_outflow, inStream(i.h_outflow)), eq(b.h_outflow, inStream(i.h_outflow)),
-            eq(a.Xi_outflow, Xi), eq(b.Xi_outflow, Xi), eq(a.T_outflow, Ti), eq(b.T_outflow, Ti),
-            eq(i.h_outflow, (wa * inStream(a.h_outflow) + wb * inStream(b.h_outflow)
-                             + ms * 0.5 * (inStream(a.h_outflow) + inStream(b.h_outflow)))
-               / wsum),
-            eq(i.Xi_outflow, (wa * Xa + wb * Xb + ms * 0.5 * (Xa + Xb)) / wsum),
-            eq(i.T_outflow, (wa * Ta + wb * Tb + ms * 0.5 * (Ta + Tb)) / wsum),
         ]
+        for port in (i, a, b):
+            eqs += [eq(port.h_outflow, h_mix), eq(port.Xi_outflow, X_mix),
+                    eq(port.T_outflow, T_mix)]
+        return eqs
 
 
 class HeatExchanger(PartialRestriction):
@@ -114,7 +118,9 @@ class HeatExchanger(PartialRestriction):
 
         T_out = T_in - eff (T_in - T_coolant)        (on the side the gas leaves)
         h_out = h(T_out, X),  m_flow = two_way(Cd A, ...)
-        Q_flow = m_flow (h_out - h_in)  (heat into the gas, negative when cooling)
+        Q_flow = -(enthalpy carried in through port_a and port_b)   (heat into the gas,
+                 = m_flow (h_out - h_in) away from zero flow; negative when cooling)
+        der(Q) = Q_flow     (the duty, an energy account)
 
     The effectiveness is the epsilon of the epsilon-NTU method (Incropera, Fundamentals of
     Heat and Mass Transfer, Ch. 11), taken constant. T_coolant is an input (the
@@ -130,6 +136,8 @@ class HeatExchanger(PartialRestriction):
     eff = Parameter("1", 0.8, "effectiveness", min=0.0, max=1.0)
     T_coolant = RealInput("K", "coolant (set-point) temperature", default=313.15)
     Q_flow = Variable("W", description="heat into the gas", nominal=1e3)
+    Q = Variable("J", description="heat into the gas since the start (account)",
+                 nominal=100.0)
 
     def equations(self):
         med = medium(self.medium)
@@ -139,7 +147,8 @@ class HeatExchanger(PartialRestriction):
         Tb_out = Ta - self.eff * (Ta - self.T_coolant)    # gas leaving through port_b
         Ta_out = Tb - self.eff * (Tb - self.T_coolant)    # gas leaving through port_a
         hb_out, ha_out = med.h(Tb_out, Xa), med.h(Ta_out, Xb)
-        s = fn.step(self.m_flow, _k(self.A, 1e-6, "kg/s"))
+        H_in = (stream_flow(a.m_flow, inStream(a.h_outflow), ha_out)
+                + stream_flow(b.m_flow, inStream(b.h_outflow), hb_out))
         return [
             eq(a.m_flow, self.m_flow), eq(b.m_flow, -self.m_flow),
             eq(b.h_outflow, hb_out), eq(a.h_outflow, ha_out),
@@ -148,8 +157,8 @@ class HeatExchanger(PartialRestriction):
             eq(self.m_flow, two_way(self.Cd * self.A, a.p, Ta, med.R(Xa, Ta),
                                     med.gamma(Ta, Xa), b.p, Tb, med.R(Xb, Tb),
                                     med.gamma(Tb, Xb), self.dp_small)),
-            eq(self.Q_flow, self.m_flow * (s * (hb_out - inStream(a.h_outflow))
-                                           + (1 - s) * (inStream(b.h_outflow) - ha_out))),
+            eq(self.Q_flow, -H_in),
+            eq(der(self.Q), self.Q_flow),
         ]
 
 
@@ -169,8 +178,10 @@ class ElectricSupercharger(PartialRestriction):
     as back flow and for PR < 1 as a restriction). Outlet temperature from the isentropic
     efficiency, electric power from the motor efficiency::
 
-        T_out = T_in (1 + (PR^((g-1)/g) - 1)/eta),  P_shaft = m (h_out - h_in)
-        P_el = P_shaft / eta_motor
+        T_out = T_in (1 + (PR^((g-1)/g) - 1)/eta)
+        P_shaft = -(enthalpy carried in through port_a and port_b)  (= m (h_out - h_in)
+                  in forward flow; back flow passes without work)
+        P_el = P_shaft / eta_motor,  der(W_shaft) = P_shaft   (an energy account)
 
     Surge is where the speed line's slope vanishes; here reported as the margin
     m_c/m_choke (below x_surge = 0.25 the compressor is outside its map).
@@ -204,6 +215,9 @@ class ElectricSupercharger(PartialRestriction):
     eta = Variable("1", 0.7, "isentropic efficiency")
     T_out = Variable("K", 300.0, "outlet temperature")
     margin = Variable("1", description="m_c/m_choke (surge below x_surge)")
+    P_shaft = Variable("W", description="shaft power into the gas", nominal=1e3)
+    W_shaft = Variable("J", description="shaft work into the gas since the start (account)",
+                       nominal=100.0)
 
     def equations(self):
         med = medium(self.medium)
@@ -218,7 +232,7 @@ class ElectricSupercharger(PartialRestriction):
         eta = self.eta_max * fn.fmax(
             1.0 - self.k_eta * ((x - self.x_best) ** 2 + 0.3 * (1.0 - n) ** 2), 0.05)
         T_out = Ta * (1.0 + (fn.pos(self.PR, 1e-3) ** ((g - 1.0) / g) - 1.0) / eta)
-        h_in, h_out = med.h(Ta, Xa), med.h(T_out, Xa)
+        h_out = med.h(T_out, Xa)
         return [
             eq(a.m_flow, self.m_flow), eq(b.m_flow, -self.m_flow),
             eq(b.h_outflow, h_out), eq(a.h_outflow, inStream(b.h_outflow)),
@@ -230,5 +244,9 @@ class ElectricSupercharger(PartialRestriction):
             eq(self.m_flow, self.m_corr * (a.p / self.p_ref) / fn.sqrt(Ta / self.T_ref)),
             eq(self.eta, eta),
             eq(self.T_out, T_out),
-            eq(self.P_el, self.m_flow * (h_out - h_in) / self.eta_motor),
+            eq(self.P_shaft, -(stream_flow(a.m_flow, inStream(a.h_outflow),
+                                           inStream(b.h_outflow))
+                               + stream_flow(b.m_flow, inStream(b.h_outflow), h_out))),
+            eq(der(self.W_shaft), self.P_shaft),
+            eq(self.P_el, self.P_shaft / self.eta_motor),
         ]

@@ -15,6 +15,7 @@ class ChenFlynnFriction(Component):
         FMEP = C0 + C1 PcylMax + C2 N + C3 N^2
         tau_f = FMEP n_c V_d / (2 pi n_r)          (n_r = 2 revolutions per cycle)
         flange.tau = tau_f tanh(w / w_small),  w = der(flange.phi)
+        der(W_loss) = flange.tau w       (the work it takes from the crank, an account)
 
     PcylMax (the cycle's peak cylinder pressure) and N (the cycle's mean speed) are
     inputs, held from the last cycle by a CycleMonitor; the torque is a cycle mean
@@ -41,6 +42,8 @@ class ChenFlynnFriction(Component):
     FMEP = Variable("Pa", 0.75e5, "friction mean effective pressure", nominal=1e5)
     tau = Variable("N*m", description="friction torque (cycle mean)")
     w = Variable("rad/s", 100.0, "crank speed")
+    W_loss = Variable("J", description="friction work taken from the crank (account)",
+                      nominal=100.0)
 
     def equations(self):
         N = self.N_mean
@@ -49,4 +52,5 @@ class ChenFlynnFriction(Component):
             eq(self.tau, self.FMEP * self.V_d / (4 * math.pi)),
             eq(self.w, der(self.flange.phi)),
             eq(self.flange.tau, self.tau * fn.tanh(self.w / self.w_small)),
+            eq(der(self.W_loss), self.flange.tau * self.w),
         ]

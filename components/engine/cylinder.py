@@ -25,8 +25,8 @@ from ..base import (
     inStream,
 )
 from ..fluid.media import MEDIA_NAMES, _k, medium
+from ..fluid.streams import inflow, stream_flow
 from ..fluid.thermo import AFR_STOICH, H_VAP_FUEL
-from ..fluid.vessels import actual_stream
 from . import flame
 from . import geometry as geo
 
@@ -41,28 +41,41 @@ class Cylinder(Component):
 
     Thermodynamics: two zones at one pressure p, unburned (u: fresh charge, fuel vapour,
     residual and EGR) and burned (b: what the flame burned this cycle), ideal gases with
-    NASA-7 properties (`fluid/thermo.py`). States: total masses of air, fuel and burned
-    gas (m_a, m_f, m_bg), p, T_u, T_b, and the flame's entrained and burned masses M_e, M_b.
-    With m_u = m - M_b, V_u = m_u R_u T_u / p, V_b = M_b R_b T_b / p::
+    NASA-7 properties (`fluid/thermo.py`), each of three lumps (air, fuel vapour, burned
+    gas). States: the total masses of the lumps (m_a, m_f, m_bg), the burned zone's mass
+    M_b and its fuel and burned-gas lumps MXb, p, T_u, T_b, and the flame's entrained mass
+    M_e. The unburned zone is the rest: m_u = m - M_b, composition X_u = (m_f - MXb_1,
+    m_bg - MXb_2) / m_u. Mass burning at the rate dM_b/dt takes the unburned zone's
+    composition and turns into its products X_p(X_u): the fuel it can burn with its air
+    becomes burned gas, the excess air (lean) or the excess fuel (rich) passes into the
+    burned zone unchanged, so X_u stays what it was and the burned zone's composition X_b
+    = MXb / M_b is exactly the mixture of what it received::
+
+        dM_b/dt = w,  dMXb/dt = w X_p(X_u),  fuel converted w fb(X_u),
+        fb = min(f_u, a_u / AFR_st)   (per unit mass burned)
+
+    With V_u = m_u R(X_u) T_u / p and V_b = M_b R(X_b) T_b / p::
 
         V dp/dt + p dV/dt = R_u (dm_u/dt T_u + m_u dT_u/dt) + T_u m_u dR_u/dt
-                            + R_b (dM_b/dt T_b + M_b dT_b/dt)          (ideal gas law)
+                            + R_b (w T_b + M_b dT_b/dt) + T_b w (R(X_p) - R_b)
         m_u cp_u dT_u/dt - V_u dp/dt = Q_u + sum_in m_j (h_j - h(T_u, X_j))
                                        + m_inj (h_inj - h_fuel(T_u))    (unburned zone)
-        M_b cp_b dT_b/dt - V_b dp/dt = Q_b + dM_b/dt (h_u - h_b)        (burned zone)
+        M_b cp_b dT_b/dt - V_b dp/dt = Q_b + w (h(T_u, X_u) - h(T_b, X_p))  (burned zone)
 
-    the first laws of the zones in enthalpy form (dX/dt of the burned zone neglected: its
-    composition is that of the products of the unburned mixture). Burning converts fuel
-    and air to burned gas at the stoichiometric ratio (lean or stoichiometric mixtures).
-    Outside combustion M_b = 0 and the unburned zone is the whole charge (one zone). A
-    tiny mass m_eps keeps an empty zone's equation regular; the zones exchange a heat
-    m_eps cp (T_u - T_b)/tau_eps, which conserves energy.
+    the first laws of the zones in enthalpy form, each with its own composition (cp_b of
+    X_b, the enthalpy of the products entering at X_p), so the energy of the whole charge
+    is conserved for any mixture, lean or rich. Outside combustion M_b = 0 and the
+    unburned zone is the whole charge (one zone). A tiny mass m_eps keeps an empty zone's
+    equation regular; the zones exchange a heat m_eps cp (T_u - T_b)/tau_eps, which
+    conserves energy. U = m_u u(T_u, X_u) + M_b u(T_b, X_b) is the charge's internal
+    energy (absolute), an energy account.
 
     Combustion (paper Eqs. 1-7, `flame.py`): at the spark (an event at theta =
     -spark_advance) a kernel of radius R_kernel is burned adiabatically at constant volume;
     then dM_e/dt = rho_u A_e (S_T + S_L), dM_b/dt = (M_e - M_b)/tau_b with the flame front a
     sphere at the spark plug clipped by liner and piston. At theta_merge (after combustion,
-    before the exhaust valve opens) the zones are mixed at constant energy (an event).
+    before the exhaust valve opens) the zones are mixed at constant internal energy and
+    mass (an event: the lumps of both zones add up, T from U, p from the gas law).
 
     Turbulence: u' = C_u S_p (rho_u/rho_s)^(1/3), L_i = C_L h_s (rho_s/rho_u)^(1/3), with
     S_p the mean piston speed and (rho_s, h_s) density and chamber height at the spark:
@@ -96,7 +109,12 @@ class Cylinder(Component):
 
     Accounts (integrals, for energy and mass balances and cycle results): W = integral
     p dV, Q_w = integral of the wall heat into the gas, H_in = integral of the enthalpy
-    flowing in (ports and injection), m_air_in (air through the intake port), m_inj.
+    flowing in (ports and injection, absolute), H_fuel = that of the injected fuel alone,
+    m_air_in (air through the intake port), m_inj, m_conv (fuel converted: the source
+    and sinks of the lumps, dm_f = -dm_conv, dm_a = -AFR_st dm_conv); and the terms that
+    link the gas work to the crank: W_cc = integral p_cc dV (crankcase side) and W_rec =
+    integral of the reciprocating inertia's torque m_rec omega^2 s' s'' times omega, so
+    that the crank work integral(flange torque omega) = W - W_cc - W_rec exactly.
     """
 
     # geometry
@@ -169,7 +187,10 @@ class Cylinder(Component):
     T_u = Variable("K", 320.0, "unburned-zone temperature", nominal=500.0)
     T_b = Variable("K", 320.0, "burned-zone temperature", nominal=1500.0)
     M_e = Variable("kg", description="mass entrained by the flame this cycle", nominal=1e-4)
-    M_b = Variable("kg", description="mass burned by the flame this cycle", nominal=1e-4)
+    M_b = Variable("kg", description="mass burned by the flame this cycle (burned zone)",
+                   nominal=1e-4)
+    MXb = Variable("kg", description="fuel and burned-gas lumps of the burned zone", size=2,
+                   nominal=1e-4)
     p_s = Held("Pa", 1e5, "pressure at the spark")
     V_s = Held("m^3", 4e-5, "volume at the spark")
     T_s = Held("K", 600.0, "unburned temperature at the spark")
@@ -177,9 +198,17 @@ class Cylinder(Component):
     W = Variable("J", description="work done on the piston, integral of p dV", nominal=100.0)
     Q_w = Variable("J", description="wall heat into the gas, integral", nominal=100.0)
     H_in = Variable("J", description="enthalpy flowed in, integral", nominal=100.0)
+    H_fuel = Variable("J", description="enthalpy of the injected fuel, integral",
+                      nominal=100.0)
+    W_cc = Variable("J", description="crankcase pressure work, integral p_cc dV",
+                    nominal=10.0)
+    W_rec = Variable("J", description="work of the reciprocating inertia torque, integral",
+                     nominal=10.0)
     m_air_in = Variable("kg", description="air flowed in through the intake port",
                         nominal=1e-4)
     m_inj = Variable("kg", description="fuel injected", nominal=1e-5)
+    m_conv = Variable("kg", description="fuel converted to burned gas, integral",
+                      nominal=1e-5)
     # algebraic
     phi = Variable("rad", description="crank angle")
     omega = Variable("rad/s", 100.0, "crank speed")
@@ -187,6 +216,7 @@ class Cylinder(Component):
     V = Variable("m^3", 4e-5, "volume", nominal=1e-4)
     T = Variable("K", 320.0, "mean gas temperature, pV/(m R)", nominal=500.0)
     m = Variable("kg", description="gas mass", nominal=1e-4)
+    U = Variable("J", description="internal energy of the charge (absolute)", nominal=100.0)
     x_b = Variable("1", description="burned fraction of the cycle's charge, M_b/m")
     S_L = Variable("m/s", 0.5, "laminar flame speed")
     u_prime = Variable("m/s", 1.0, "turbulence intensity")
@@ -212,7 +242,7 @@ class Cylinder(Component):
         m0 = P["p_start"] * V0 / (float(med.R(Xi)) * P["T_start"])
         return {"m_a": m0 * (1 - Xi[0] - Xi[1]), "m_f": m0 * Xi[0], "m_bg": m0 * Xi[1],
                 "p": P["p_start"], "T_u": P["T_start"], "T_b": P["T_start"],
-                "M_e": 0.0, "M_b": 0.0, "p_s": P["p_start"], "V_s": V0,
+                "M_e": 0.0, "M_b": 0.0, "MXb": np.zeros(2), "p_s": P["p_start"], "V_s": V0,
                 "T_s": P["T_start"], "ign": 0.0, "V": V0, "T": P["T_start"], "m": m0}
 
     # --------------------------------------------------------------------- equations
@@ -230,21 +260,22 @@ class Cylinder(Component):
         Sp = S * self.omega / fn.pi                      # mean piston speed
         eps = self.m_eps
 
-        # zones and compositions
+        # zones and compositions: the unburned zone is what is not in the burned zone
         m_u = self.m - self.M_b
         m_up = fn.fmax(m_u, 0 * m_u)            # the flame may overshoot m by rounding
         m_ue = m_up + eps
-        # fuel fraction of the unburned zone, bounded: as that zone empties at the end of
-        # combustion, m_f and m_u both go to zero and their ratio is ill-conditioned
-        f_u = fn.clip(self.m_f / m_ue, 0.0, 0.25)
-        a_u = (self.m_a + AFR_STOICH * f_u * self.M_b) / self.m
-        b_u = (self.m_bg - (1.0 + AFR_STOICH) * f_u * self.M_b) / self.m
-        Xu = fn.vertcat(f_u, b_u)
-        fuel_burned = fn.fmin(f_u, fn.fmax(a_u, 0 * a_u) / AFR_STOICH)  # per unit mass
-        Xp = fn.vertcat(0 * f_u, b_u + (1.0 + AFR_STOICH) * fuel_burned)
-        R_u, R_b = med.R(Xu, K), med.R(Xp, K)
-        cp_u, cp_b = med.cp(self.T_u, Xu), med.cp(self.T_b, Xp)
-        h_u, h_b = med.h(self.T_u, Xu), med.h(self.T_b, Xp)
+        Xu = fn.vertcat(self.m_f - self.MXb[0], self.m_bg - self.MXb[1]) / m_ue
+        f_u, b_u = Xu[0], Xu[1]
+        a_u = 1.0 - f_u - b_u
+        # fuel burned per unit mass of unburned mixture: all of it (lean), or what its
+        # air can burn (rich); the rest passes into the burned zone as it is
+        fuel_burned = fn.fmin(fn.fmax(f_u, 0 * f_u), fn.fmax(a_u, 0 * a_u) / AFR_STOICH)
+        Xp = fn.vertcat(f_u - fuel_burned, b_u + (1.0 + AFR_STOICH) * fuel_burned)
+        # burned zone composition, exact while it exists (ign = 1: M_b >= the kernel)
+        Xb = self.MXb / (self.M_b + eps * (1.0 - self.ign))
+        R_u, R_b, R_p = med.R(Xu, K), med.R(Xb, K), med.R(Xp, K)
+        cp_u, cp_b = med.cp(self.T_u, Xu), med.cp(self.T_b, Xb)
+        h_u, h_p = med.h(self.T_u, Xu), med.h(self.T_b, Xp)
         V_u = m_up * R_u * self.T_u / self.p
         V_b = self.M_b * R_b * self.T_b / self.p
         Xtot = fn.vertcat(self.m_f / self.m, self.m_bg / self.m)
@@ -258,6 +289,8 @@ class Cylinder(Component):
             eq(self.m, self.m_a + self.m_f + self.m_bg),
             eq(self.T, self.p * self.V / (self.m * R_mix)),
             eq(self.x_b, self.M_b / self.m),
+            eq(self.U, m_up * med.u(self.T_u, Xu) + self.M_b * med.u(self.T_b, Xb),
+               "internal energy of the charge (account)"),
         ]
 
         # ports: flows into the unburned zone
@@ -266,21 +299,22 @@ class Cylinder(Component):
         R_flow = 0 * R_u * dm_a
         H_flow = 0 * self.p * dVdt
         air_in = None
-        ms = _k(self.p, 1e-6, "kg/s")
         for port in (self.intake, self.exhaust):
             mf = port.m_flow
-            Xa = actual_stream(mf, inStream(port.Xi_outflow), Xu, ms)
-            ha = actual_stream(mf, inStream(port.h_outflow), h_u, ms)
+            m_in = inflow(mf)
+            Xin, hin = inStream(port.Xi_outflow), inStream(port.h_outflow)
             eqs += [eq(port.p, self.p), eq(port.h_outflow, h_u), eq(port.Xi_outflow, Xu),
                     eq(port.T_outflow, self.T_u)]
-            dm_f = dm_f + mf * Xa[0]
-            dm_b = dm_b + mf * Xa[1]
-            dm_a = dm_a + mf * (1.0 - Xa[0] - Xa[1])
-            E_flow = E_flow + mf * (ha - med.h(self.T_u, Xa))
-            R_flow = R_flow + mf * (med.R(Xa, K) - R_u)
-            H_flow = H_flow + mf * ha
+            dmX = stream_flow(mf, Xin, Xu)
+            dm_f = dm_f + dmX[0]
+            dm_b = dm_b + dmX[1]
+            dm_a = dm_a + mf - dmX[0] - dmX[1]
+            # what flows out leaves at the unburned zone's state: only inflows change it
+            E_flow = E_flow + m_in * (hin - med.h(self.T_u, Xin))
+            R_flow = R_flow + m_in * (med.R(Xin, K) - R_u)
+            H_flow = H_flow + stream_flow(mf, hin, h_u)
             if port is self.intake:
-                air_in = mf * (1.0 - Xa[0] - Xa[1])
+                air_in = mf - dmX[0] - dmX[1]
 
         # direct injection
         tw = self.theta
@@ -318,6 +352,7 @@ class Cylinder(Component):
                "entrainment (1)"),
             eq(self.burn_rate, self.ign * (self.M_e - self.M_b) / tau_b, "burn-up (2)"),
             eq(der(self.M_b), self.burn_rate),
+            eq(der(self.MXb), self.burn_rate * Xp, "burned zone lumps"),
         ]
         conv = self.burn_rate * fuel_burned          # fuel converted per second
 
@@ -354,12 +389,13 @@ class Cylinder(Component):
             eq(self.V * der(self.p) + self.p * dVdt,
                R_u * (dm_u * self.T_u + m_up * der(self.T_u))
                + self.T_u * (R_flow + m_inj_rate * (R_fuel - R_u))
-               + R_b * (self.burn_rate * self.T_b + self.M_b * der(self.T_b)),
+               + R_b * (self.burn_rate * self.T_b + self.M_b * der(self.T_b))
+               + self.T_b * self.burn_rate * (R_p - R_b),
                "ideal gas law, differentiated"),
             eq(m_ue * cp_u * der(self.T_u) - V_u * der(self.p),
                Q_u + E_flow + m_inj_rate * (h_inj - h_fu) + q_x, "unburned zone energy"),
             eq((self.M_b + eps) * cp_b * der(self.T_b) - V_b * der(self.p),
-               Q_b + self.burn_rate * (h_u - h_b) - q_x, "burned zone energy"),
+               Q_b + self.burn_rate * (h_u - h_p) - q_x, "burned zone energy"),
         ]
 
         # crank torque and held / accounting states
@@ -368,10 +404,14 @@ class Cylinder(Component):
                "crank torque: virtual work and reciprocating inertia"),
             eq(self.flange.tau, -self.tau),
             eq(der(self.W), self.p * dVdt),
+            eq(der(self.W_cc), self.p_cc * dVdt),
+            eq(der(self.W_rec), self.m_rec * self.omega ** 3 * s1 * s2),
             eq(der(self.Q_w), self.Q_dot),
             eq(der(self.H_in), H_flow + m_inj_rate * h_inj),
+            eq(der(self.H_fuel), m_inj_rate * h_inj),
             eq(der(self.m_air_in), air_in),
             eq(der(self.m_inj), m_inj_rate),
+            eq(der(self.m_conv), conv),
             eq(self.p_cyl, self.p),
             eq(self.air_inducted, self.m_air_in),
             eq(self.fuel_injected, self.m_inj),
@@ -383,64 +423,71 @@ class Cylinder(Component):
         tdc = float(self.param["theta_tdc"])
         merge = float(self.param["theta_merge"])
         needs = ("spark_advance", "deac", "m_a", "m_f", "m_bg", "p", "T_u", "T_b", "M_b",
-                 "M_e", "V", "m", "ign")
+                 "MXb", "M_e", "V", "m", "ign", "m_conv")
         return [
             CrankEvent("spark", lambda v: tdc - v["spark_advance"], self._spark, needs),
             CrankEvent("merge", lambda v: tdc + merge, self._merge, needs),
         ]
 
-    def _zone_state(self, v: dict[str, float]) -> dict[str, Any]:
+    @staticmethod
+    def _zones(v: dict[str, Any]) -> dict[str, Any]:
+        """Masses and compositions of the zones from the states (no clipping)."""
         m = v["m_a"] + v["m_f"] + v["m_bg"]
-        M_b = v["M_b"]
-        m_u = max(m - M_b, 0.0)
-        f_u = min(max(v["m_f"] / (m_u + self.param["m_eps"]), 0.0), 0.25)
-        a_u = (v["m_a"] + AFR_STOICH * f_u * M_b) / m
-        b_u = (v["m_bg"] - (1 + AFR_STOICH) * f_u * M_b) / m
-        fb = min(f_u, max(a_u, 0.0) / AFR_STOICH)
-        return {"m": m, "m_u": m_u, "f_u": f_u, "a_u": a_u, "b_u": b_u, "fuel_burned": fb,
-                "Xu": np.array([f_u, b_u]), "Xp": np.array([0.0, b_u + (1 + AFR_STOICH) * fb])}
+        M_b = float(v["M_b"])
+        MXb = np.asarray(v["MXb"], dtype=float).reshape(2)
+        m_u = m - M_b
+        un = np.array([v["m_f"], v["m_bg"]]) - MXb
+        Xu = un / m_u if m_u > 0 else np.zeros(2)
+        Xb = MXb / M_b if M_b > 0 else np.zeros(2)
+        return {"m": m, "m_u": max(m_u, 0.0), "M_b": M_b, "Xu": Xu, "Xb": Xb}
 
-    def _spark(self, v: dict[str, float]) -> dict[str, float]:
-        """Ignite: burn a kernel of radius R_kernel adiabatically at constant volume."""
+    def _spark(self, v: dict[str, Any]) -> dict[str, Any]:
+        """Ignite: burn a kernel of radius R_kernel adiabatically at constant volume (its
+        internal energy unchanged, the rest of the charge untouched: U is conserved)."""
         if v["deac"] > 0.5 or v["ign"] > 0.5:
             return {}
         med = medium(self.param["medium"])
-        z = self._zone_state(v)
-        if z["fuel_burned"] < 1e-4:           # nothing to burn (motored or too lean)
+        z = self._zones(v)
+        Xu = z["Xu"]
+        f_u, b_u = Xu
+        fb = min(max(f_u, 0.0), max(1.0 - f_u - b_u, 0.0) / AFR_STOICH)
+        if fb < 1e-4:           # nothing to burn (motored or too lean)
             return {}
+        Xp = np.array([f_u - fb, b_u + (1 + AFR_STOICH) * fb])
         T_u = v["T_u"]
-        u_target = float(med.u(T_u, z["Xu"]))
-        T_b = _solve_T(lambda T: float(med.u(T, z["Xp"])) - u_target,
-                       lambda T: float(med.cv(T, z["Xp"])), 2200.0)
+        u_target = float(med.u(T_u, Xu))
+        T_b = _solve_T(lambda T: float(med.u(T, Xp)) - u_target,
+                       lambda T: float(med.cv(T, Xp)), 2200.0)
         B = self.param["B"]
         h = v["V"] / (math.pi * B * B / 4)
         V_k = float(flame.sphere_volume(self.param["R_kernel"], B / 2, h))
-        R_b = float(med.R(z["Xp"]))
-        R_u = float(med.R(z["Xu"]))
+        R_b = float(med.R(Xp))
+        R_u = float(med.R(Xu))
         # kernel mass from the constant-volume split of the charge
         M_k = v["p"] * V_k / (R_b * T_b)
         M_k = min(M_k, 0.01 * z["m"])
-        conv = M_k * z["fuel_burned"]
+        conv = M_k * fb
         m_u = z["m"] - M_k
         p_new = (m_u * R_u * T_u + M_k * R_b * T_b) / v["V"]
-        return {"M_e": M_k, "M_b": M_k, "T_b": T_b, "p": p_new, "ign": 1.0,
-                "m_f": v["m_f"] - conv, "m_a": v["m_a"] - AFR_STOICH * conv,
-                "m_bg": v["m_bg"] + (1 + AFR_STOICH) * conv,
+        return {"M_e": M_k, "M_b": M_k, "MXb": M_k * Xp, "T_b": T_b, "p": p_new,
+                "ign": 1.0, "m_f": v["m_f"] - conv, "m_a": v["m_a"] - AFR_STOICH * conv,
+                "m_bg": v["m_bg"] + (1 + AFR_STOICH) * conv, "m_conv": v["m_conv"] + conv,
                 "p_s": v["p"], "V_s": v["V"], "T_s": T_u}
 
-    def _merge(self, v: dict[str, float]) -> dict[str, float]:
-        """Mix the zones at constant internal energy: one zone again."""
+    def _merge(self, v: dict[str, Any]) -> dict[str, Any]:
+        """Mix the zones at constant internal energy and mass: one zone again."""
         if v["ign"] < 0.5:
             return {}
         med = medium(self.param["medium"])
-        z = self._zone_state(v)
-        U = z["m_u"] * float(med.u(v["T_u"], z["Xu"])) + v["M_b"] * float(
-            med.u(v["T_b"], z["Xp"]))
+        z = self._zones(v)
+        U = z["m_u"] * float(med.u(v["T_u"], z["Xu"])) + z["M_b"] * float(
+            med.u(v["T_b"], z["Xb"]))
         Xt = np.array([v["m_f"], v["m_bg"]]) / z["m"]
         T = _solve_T(lambda t: z["m"] * float(med.u(t, Xt)) - U,
                      lambda t: z["m"] * float(med.cv(t, Xt)), v["T_b"])
         p_new = z["m"] * float(med.R(Xt)) * T / v["V"]
-        return {"M_e": 0.0, "M_b": 0.0, "T_u": T, "T_b": T, "p": p_new, "ign": 0.0}
+        return {"M_e": 0.0, "M_b": 0.0, "MXb": np.zeros(2), "T_u": T, "T_b": T,
+                "p": p_new, "ign": 0.0}
 
 
 def _solve_T(f: Any, df: Any, T0: float) -> float:
@@ -448,6 +495,6 @@ def _solve_T(f: Any, df: Any, T0: float) -> float:
     for _ in range(50):
         step = f(T) / df(T)
         T -= step
-        if abs(step) < 1e-10 * T:
+        if abs(step) < 1e-13 * T:
             break
     return T

@@ -39,28 +39,37 @@ class PressureSensor(Component):
 
 class MassFlowSensor(Component):
     """Ideal mass flow sensor between two fluid ports (no pressure drop, no storage),
-    with the totals that passed (integrals, for mass balances).
+    with the totals that passed (integrals, for mass, species and energy balances).
 
     Equations: ``m_flow = port_a.m_flow``, ``port_a.m_flow + port_b.m_flow = 0``,
-    ``port_a.p = port_b.p``, the streams pass unchanged both ways, and
-    ``der(m_total) = m_flow``, ``der(mXi_total) = m_flow actualStream(Xi)``.
+    ``port_a.p = port_b.p``, the streams pass unchanged both ways, and the totals from
+    port_a to port_b of mass, of fuel and burned gas, and of enthalpy (absolute)::
+
+        der(m_total) = m_flow
+        der(mXi_total) = m_in inStream(port_a.Xi) + m_out inStream(port_b.Xi)
+        der(H_total) = m_in inStream(port_a.h) + m_out inStream(port_b.h)
+
+    with the exact inflow/outflow split of `streams.py` at port_a (what the neighbours
+    count as passing).
     """
 
     m_flow = RealOutput("kg/s", "mass flow from port_a to port_b")
     m_total = Variable("kg", description="mass passed from port_a to port_b", nominal=1e-3)
     mXi_total = Variable("kg", description="fuel and burned gas passed", size=2,
                          nominal=1e-4)
+    H_total = Variable("J", description="enthalpy passed (absolute)", nominal=100.0)
     port_a = Port(FluidPort)
     port_b = Port(FluidPort)
 
     def equations(self):
-        from .vessels import actual_stream
+        from .streams import stream_flow
         a, b = self.port_a, self.port_b
-        from .media import _k
-        Xact = actual_stream(a.m_flow, inStream(a.Xi_outflow), inStream(b.Xi_outflow),
-                             _k(a.m_flow, 1e-6, "kg/s"))
         return [eq(self.m_flow, a.m_flow), eq(a.m_flow + b.m_flow, 0 * a.m_flow),
-                eq(der(self.m_total), self.m_flow), eq(der(self.mXi_total), self.m_flow * Xact),
+                eq(der(self.m_total), self.m_flow),
+                eq(der(self.mXi_total), stream_flow(a.m_flow, inStream(a.Xi_outflow),
+                                                    inStream(b.Xi_outflow))),
+                eq(der(self.H_total), stream_flow(a.m_flow, inStream(a.h_outflow),
+                                                  inStream(b.h_outflow))),
                 eq(a.p, b.p),
                 eq(a.h_outflow, inStream(b.h_outflow)), eq(b.h_outflow, inStream(a.h_outflow)),
                 eq(a.Xi_outflow, inStream(b.Xi_outflow)),

@@ -6,16 +6,9 @@ from typing import Any
 
 import numpy as np
 
-from .. import fn
 from ..base import Component, FluidPort, HeatPort, Parameter, Port, Variable, der, eq, inStream
 from .media import MEDIA_NAMES, fractions, medium
-
-
-def actual_stream(m_flow: Any, instream: Any, own: Any, eps: Any) -> Any:
-    """The stream quantity carried by m_flow (positive into the component): inStream for
-    inflow, the component's own value for outflow, blended smoothly over |m_flow| < eps."""
-    s = fn.step(m_flow, eps)
-    return s * instream + (1.0 - s) * own
+from .streams import stream_flow
 
 
 class Volume(Component):
@@ -25,20 +18,22 @@ class Volume(Component):
     States: mass m, masses of fuel and burned gas mXi, temperature T. Equations::
 
         der(m)   = sum_i m_flow_i
-        der(mXi) = sum_i m_flow_i * actualStream(Xi_i)
-        m cv der(T) = sum_i m_flow_i actualStream(h_i) + Q_flow - sum_k u_k(T) der(m_k)
+        der(mXi) = sum_i [m_in,i inStream(Xi_i) + m_out,i Xi]
+        m cv der(T) = sum_i [m_in,i inStream(h_i) + m_out,i h] + Q_flow - sum_k u_k(T) der(m_k)
         p V = m R(Xi) T,   Xi = mXi / m
         ports[i].p = p, ports[i].h_outflow = h(T, Xi), ports[i].Xi_outflow = Xi
+        U = sum_k m_k u_k(T)    (internal energy, absolute: an energy account)
 
-    The energy equation is the first law dU/dt = sum H + Q with U = sum_k m_k u_k(T),
-    solved for der(T). Kinetic energy and pressure waves are neglected (0D).
+    m_in, m_out are the exact smooth inflow and outflow parts of a port's mass flow
+    (`streams.py`), so what a volume counts as leaving is exactly what its neighbour counts
+    as entering. The energy equation is the first law dU/dt = sum H + Q with U = sum_k m_k
+    u_k(T), solved for der(T). Kinetic energy and pressure waves are neglected (0D).
 
     Parameters:
         V [m^3] (> 0): volume
         p_start [Pa] = 1 bar, T_start [K] = 293.15, Xi_start [1] = (0, 0): initial state
         nPorts [1]: number of ports (taken from the netlist's connections if not given)
         medium = "engine_gas": "engine_gas" or "air_const"
-        m_flow_small [kg/s] = 1e-6: flow below which the stream direction blends
     """
 
     V = Parameter("m^3", description="volume", min=0.0, min_inclusive=False)
@@ -49,11 +44,12 @@ class Volume(Component):
     nPorts = Parameter(kind="int", default=1, description="number of fluid ports")
     medium = Parameter(kind="str", default="engine_gas", choices=MEDIA_NAMES,
                        description="gas medium")
-    m_flow_small = Parameter("kg/s", 1e-6, "flow for the smooth change of stream direction")
     m = Variable("kg", description="gas mass")
     mXi = Variable("kg", description="masses of fuel vapour and burned gas", size=2)
     T = Variable("K", 293.15, "gas temperature")
     p = Variable("Pa", 1e5, "pressure", nominal=1e5)
+    U = Variable("J", description="internal energy (absolute, with enthalpies of "
+                 "formation)", nominal=100.0)
     ports = Port(FluidPort, size="nPorts")
     heatPort = Port(HeatPort, "wall heat flow into the gas", optional=True)
 
@@ -77,9 +73,8 @@ class Volume(Component):
                     eq(port.T_outflow, self.T)]
             mf = port.m_flow
             dm = dm + mf
-            dmXi = dmXi + mf * actual_stream(mf, inStream(port.Xi_outflow), Xi,
-                                             self.m_flow_small)
-            H = H + mf * actual_stream(mf, inStream(port.h_outflow), h, self.m_flow_small)
+            dmXi = dmXi + stream_flow(mf, inStream(port.Xi_outflow), Xi)
+            H = H + stream_flow(mf, inStream(port.h_outflow), h)
         ua, uf, ub = med.u_lumps(self.T)
         dm_air = dm - dmXi[0] - dmXi[1]
         cv = med.cv(self.T, Xi)
@@ -91,8 +86,9 @@ class Volume(Component):
                "energy balance"),
             eq(self.p * self.V, self.m * med.R(Xi, self.T) * self.T, "ideal gas law"),
             eq(self.heatPort.T, self.T),
+            eq(self.U, self.m * med.u(self.T, Xi), "internal energy (account)"),
         ]
         return eqs
 
 
-__all__ = ["Volume", "actual_stream", "fractions"]
+__all__ = ["Volume", "fractions"]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..base import Component, Flange, Port, RealOutput, der, eq
+from ..base import Component, Flange, Port, RealOutput, Variable, der, eq
 from .interfaces import PartialTwoFlanges
 
 
@@ -10,16 +10,20 @@ class TorqueSensor(PartialTwoFlanges):
     """Ideal sensor of the torque transmitted from flange_a to flange_b.
 
     Equations: ``flange_a.phi = flange_b.phi``, ``flange_b.tau = -flange_a.tau``,
-    ``tau = flange_a.tau``
+    ``tau = flange_a.tau``, and the work passed, an energy account:
+    ``der(W) = tau * der(flange_a.phi)``
     """
 
     tau = RealOutput("N*m", "torque in the shaft from flange_a to flange_b")
+    W = Variable("J", description="work passed from flange_a to flange_b (account)",
+                 nominal=100.0)
 
     def equations(self):
         return [
             eq(self.flange_a.phi, self.flange_b.phi),
             eq(self.flange_b.tau, -self.flange_a.tau),
             eq(self.tau, self.flange_a.tau),
+            eq(der(self.W), self.tau * der(self.flange_a.phi)),
         ]
 
 

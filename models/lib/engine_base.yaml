@@ -29,6 +29,10 @@ components:
   # intake manifolds
   manifold1: {type: Volume, params: {V: 0.9 l, p_start: $p_int, T_start: 310 K, Xi_start: [0, 0]}}
   manifold_valve: {type: CommandedValve, params: {A_open: 12 cm^2}}
+  # meters on the boundary of the deactivated cylinders' loop (its mass, species and
+  # energy accounts: report: groups: cda_loop)
+  loop_meter_in: {type: MassFlowSensor}
+  loop_meter_ex: {type: MassFlowSensor}
   manifold2: {type: Volume, params: {V: 0.9 l, p_start: $p_int, T_start: 310 K, Xi_start: [0, 0]}}
   map1: {type: PressureSensor}
   map2: {type: PressureSensor}
@@ -118,7 +122,8 @@ connections:
   - [maf.port_b, manifold1.ports.1]
   - [manifold1.ports.2, cyl2.intake]
   - [manifold1.ports.3, cyl3.intake]
-  - [manifold1.ports.4, manifold_valve.port_a]
+  - [manifold1.ports.4, loop_meter_in.port_a]
+  - [loop_meter_in.port_b, manifold_valve.port_a]
   - [manifold1.ports.5, map1.port]
   - [manifold_valve.port_b, manifold2.ports.1]
   - [manifold2.ports.2, cyl1.intake]
@@ -128,7 +133,8 @@ connections:
   - [cyl1.exhaust, collector14.ports.1]
   - [cyl4.exhaust, collector14.ports.2]
   - [collector14.ports.3, three_way.inlet]
-  - [three_way.out_a, exhaust.ports.1]
+  - [three_way.out_a, loop_meter_ex.port_a]
+  - [loop_meter_ex.port_b, exhaust.ports.1]
   - [three_way.out_b, manifold2.ports.5]
   - [cyl2.exhaust, exhaust.ports.2]
   - [cyl3.exhaust, exhaust.ports.3]
@@ -214,6 +220,10 @@ report:
   brake_torque: brake.tau
   speed: crank.w
   intake_pressure: [manifold1.p, manifold2.p]
+  # volume groups with their own mass and species accounts (systems/accounts.py); the
+  # boundary of a group passes through MassFlowSensors
+  groups:
+    cda_loop: [manifold_valve, manifold2, map2, cyl1, cyl4, collector14, three_way]
 
 plots:
   - {title: Intake and exhaust pressures, x: angle, y: [manifold1.p, manifold2.p, exhaust.p, collector14.p], unit: bar, file: manifolds.png}
