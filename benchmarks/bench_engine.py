@@ -1,64 +1,269 @@
-"""Speed of the engine models, in one run: states, C compile time (fresh and cached),
-wall time per engine cycle and real-time factor (wall / simulated time) of the compiled
-path, for models/normal.yaml, models/cda.yaml without the MHSG controller, and the
-closed loop of models/cda.yaml with each controller (the paper's and the limit-aware
-one); the wall time split into integration, outputs on the 0.5 deg grid and the
-sampled blocks (the controllers).
+"""Speed and accuracy of the engine models, measured in one run on this machine.
 
-    python benchmarks/bench_engine.py [--cycles 10]
+Speed (default): for each run (models/normal.yaml; models/cda.yaml without MHSG torque,
+with the paper's controller and with the limit-aware one; the fast variant's closed
+loop if models/cda_fast.yaml exists), C library cached, outputs on: the wall time of
+every cycle, over cycles `--skip`+1 .. `--cycles`, median of `--repeat` runs::
+
+    real_time_factor       wall / simulated time over the measured cycles
+    worst_cycle_fraction   wall time of the slowest measured cycle / its period
+    ms_per_cycle, steps_per_cycle, rhs_evals_per_cycle (CVODES counters),
+    rhs_operations         instructions of the compiled right-hand side
+    split                  integration, outputs, blocks (sampled), python (the rest)
+
+    python benchmarks/bench_engine.py [--json FILE] [--cycles 14] [--skip 4] [--repeat 3]
+
+Accuracy (`--accuracy`): the indices of the last of `--acc-cycles` cycles (TD and PP of
+the engine + MHSG torque, IMEP and PcylMax per cylinder, BMEP, BSFC) at the default
+settings against the same model at rtol 1e-9 (a), and, with `--reference FILE`, the
+model at rtol 1e-9 against a reference written by `--write-reference FILE` from an
+earlier formulation (b)::
+
+    python benchmarks/bench_engine.py --accuracy [--reference benchmarks/reference/...json]
+
+Peer (`--peer`): one cycle from the same state integrated by CVODES and by scipy's BDF
+and LSODA on the same compiled right-hand side and Jacobian, tolerances and segments.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import os
+import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 import cdasys
+from cdasys.components.mhsg.indices import peak_to_peak, torque_deviation
 
 ROOT = Path(__file__).resolve().parent.parent
+MODELS = ROOT / "models"
+RUNS: dict[str, tuple[str, dict[str, Any]]] = {
+    "normal": ("normal.yaml", {}),
+    "cda": ("cda.yaml", {}),
+    "cda_paper": ("cda.yaml", {"mhsg_ctrl.method": "paper"}),
+    "cda_limit_aware": ("cda.yaml", {"mhsg_ctrl.method": "limit_aware"}),
+}
+FAST = {"cda_fast_paper": ("cda_fast.yaml", {"mhsg_ctrl.method": "paper"})}
 
 
-def bench(path: Path, cycles: int, extra: dict | None = None, label: str = "") -> None:
-    ov = {"experiment.cycles": cycles, "ecu.stop_when_converged": False, **(extra or {})}
+def runs() -> dict[str, tuple[str, dict[str, Any]]]:
+    out = dict(RUNS)
+    out.update({k: v for k, v in FAST.items() if (MODELS / v[0]).exists()})
+    return out
+
+
+def _sim(model: str, extra: dict[str, Any], cycles: int, **settings: Any) -> Any:
+    ov = {"experiment.cycles": cycles, "ecu.stop_when_converged": False, **extra}
+    m = cdasys.load(MODELS / model, ov)
+    return m, m.simulator(progress=False, compiled=True, **settings)
+
+
+def timed_run(sim: Any, skip: int) -> dict[str, Any]:
+    """Run once; wall time and solver counters of each cycle after the first `skip`."""
+    s0 = float(sim.dae.x0[sim.dae.x.index(sim.exp.crank)])
+    marks: list[tuple[float, float, dict[str, int], float]] = []
+    period = 4 * math.pi
+
+    def on_segment(cur: float) -> None:
+        k = len(marks)
+        if cur >= s0 + period * k - 1e-9:
+            marks.append((cur, time.perf_counter(), dict(sim.solver_stats),
+                          float(sim.last_time)))
+
+    marks.append((s0, time.perf_counter(), dict(sim.solver_stats), 0.0))
     t0 = time.perf_counter()
-    m = cdasys.load(path, ov)
-    comp = m.compile()
-    t_pipe = time.perf_counter() - t0
-    sim = m.simulator(progress=False, compiled=True)
-    fresh = sim.compile_time
-    sim2 = cdasys.load(path, ov).simulator(progress=False, compiled=True)
-    cached = sim2.compile_time
-    t0 = time.perf_counter()
-    res = sim2.run()
-    wall = time.perf_counter() - t0
-    sim_t = float(res.time[-1] - res.time[0])
-    c = comp.counts()
-    print(f"{path.name}{label}: {c['components']} components, {c['equations']} equations, "
-          f"{c['states']} states ({len(sim2.dyn)} in the Newton system, "
-          f"{len(sim2.quad)} quadratures)")
-    print(f"  load + compile pipeline {t_pipe:.2f} s; C compile {fresh:.1f} s fresh, "
-          f"{cached * 1e3:.1f} ms cached")
-    print(f"  {cycles} cycles ({sim_t:.3f} s of engine time) in {wall:.2f} s: "
-          f"{wall / cycles * 1e3:.0f} ms per cycle, real-time factor {wall / sim_t:.3f} "
-          f"({sim_t / wall:.2f}x real time)")
-    print("  of which " + ", ".join(f"{k} {v:.2f} s" for k, v in sim2.split.items()))
+    sim.run(on_segment=on_segment)
+    total = time.perf_counter() - t0
+    meas = marks[skip:]
+    walls = [b[1] - a[1] for a, b in zip(meas, meas[1:])]
+    periods = [b[3] - a[3] for a, b in zip(meas, meas[1:])]
+    n = len(walls)
+    steps = (meas[-1][2]["nsteps"] - meas[0][2]["nsteps"]) / n
+    fevals = (meas[-1][2]["nfevals"] - meas[0][2]["nfevals"]) / n
+    split = {"integration": sim.split.get("integration", 0.0),
+             "outputs": sim.split.get("outputs", 0.0),
+             "blocks": sim.split.get("sampled blocks", 0.0)}
+    split["python"] = max(total - sum(split.values()), 0.0)
+    return {"real_time_factor": sum(walls) / sum(periods),
+            "worst_cycle_fraction": max(w / p for w, p in zip(walls, periods)),
+            "ms_per_cycle": 1e3 * sum(walls) / n, "steps_per_cycle": steps,
+            "rhs_evals_per_cycle": fevals, "rhs_operations": sim.rhs_operations,
+            "split": {k: v / total for k, v in split.items()}, "cycles_measured": n}
+
+
+def bench_speed(cycles: int, skip: int, repeat: int, which: list[str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for name, (model, extra) in runs().items():
+        if which and name not in which:
+            continue
+        n_cyc = 50 if name.startswith("cda_fast") else cycles
+        t0 = time.perf_counter()
+        _m, sim = _sim(model, extra, n_cyc)
+        first = time.perf_counter() - t0
+        reps = [timed_run(sim, skip) for _ in range(repeat)]
+        med = sorted(reps, key=lambda r: r["real_time_factor"])[len(reps) // 2]
+        med["repeats_real_time_factor"] = [r["real_time_factor"] for r in reps]
+        med["worst_cycle_fraction"] = max(r["worst_cycle_fraction"] for r in reps)
+        med["load_and_compile_s"] = first
+        out[name] = med
+        print(f"{name}: real-time factor {med['real_time_factor']:.3f} (median of "
+              f"{repeat}: {', '.join(f'{r:.3f}' for r in med['repeats_real_time_factor'])}),"
+              f" worst cycle {med['worst_cycle_fraction']:.3f} of its period, "
+              f"{med['ms_per_cycle']:.1f} ms/cycle, {med['steps_per_cycle']:.0f} steps and "
+              f"{med['rhs_evals_per_cycle']:.0f} RHS evaluations per cycle, "
+              f"{med['rhs_operations']} RHS operations; split " + ", ".join(
+                  f"{k} {100 * v:.0f} %" for k, v in med["split"].items()), flush=True)
+    return out
+
+
+# ------------------------------------------------------------------------- accuracy
+def indices(model: Any, res: Any) -> dict[str, float]:
+    """The guarded indices of the last cycle."""
+    from cdasys.systems.report import engine_report
+    a = np.degrees(res.angle)
+    grid = np.arange(a[-1] - 720.0, a[-1], 0.5)
+    T = np.interp(grid, a, res["brake.tau"])
+    ratio = float(model.components["pulley"].param["ratio"]) if "pulley" in \
+        model.components else 0.0
+    if "mhsg.tau_m" in res:
+        T = T + ratio * np.interp(grid, a, res["mhsg.tau_m"])
+    rep = engine_report(model, res)
+    out = {"TD": torque_deviation(T), "PP": peak_to_peak(T),
+           "BMEP": rep["engine"]["BMEP"]["value"]}
+    if "BSFC" in rep["engine"]:
+        out["BSFC"] = rep["engine"]["BSFC"]["value"]
+    for n, c in rep["cylinders"].items():
+        out[f"IMEP {n}"] = c["IMEP_net"]["value"]
+        out[f"PcylMax {n}"] = c["PcylMax"]["value"]
+    return out
+
+
+LIMITS_A = {"TD": 0.01, "PP": 0.005, "IMEP": 0.005, "PcylMax": 0.005, "BMEP": 0.005}
+LIMITS_B = {"TD": 0.02, "PP": 0.02, "IMEP": 0.01, "PcylMax": 0.01, "BMEP": 0.01,
+            "BSFC": 0.01}
+
+
+def _dev(a: float, b: float, scale: float) -> float:
+    return abs(a - b) / max(abs(b), scale)
+
+
+def compare(new: dict[str, float], ref: dict[str, float], limits: dict[str, float],
+            label: str) -> bool:
+    ok = True
+    imep_scale = max(abs(v) for k, v in ref.items() if k.startswith("IMEP"))
+    for k, v in ref.items():
+        if k not in new:
+            continue
+        kind = k.split()[0]
+        lim = limits.get(kind)
+        if lim is None:
+            continue
+        # IMEP of a deactivated cylinder is near zero: relative to the firing ones
+        d = _dev(new[k], v, imep_scale if kind == "IMEP" else 1e-12)
+        flag = "ok" if d <= lim else "OUT"
+        ok &= d <= lim
+        print(f"    {label} {k:22s} {new[k]:12.5g} vs {v:12.5g}: {100 * d:6.3f} % "
+              f"(limit {100 * lim:.1f} %) {flag}")
+    return ok
+
+
+def bench_accuracy(cycles: int, reference: str | None, write_ref: str | None) -> dict:
+    out: dict[str, Any] = {}
+    tight: dict[str, Any] = {}
+    ok = True
+    for name in ("normal", "cda_paper", "cda_limit_aware"):
+        model, extra = RUNS[name]
+        m, sim = _sim(model, extra, cycles)
+        res_d = sim.run()
+        d = indices(m, res_d)
+        m2, sim2 = _sim(model, extra, cycles, rtol=1e-9, atol=1e-11)
+        res_t = sim2.run()
+        t = indices(m2, res_t)
+        tight[name] = t
+        print(f"{name}: (a) default (rtol {sim.exp.rtol:g}) against rtol 1e-9", flush=True)
+        ok &= compare(d, t, LIMITS_A, "(a)")
+        out[name] = {"default": d, "rtol_1e-9": t}
+    if write_ref:
+        import subprocess
+        commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"],
+                                capture_output=True, text=True).stdout.strip()
+        Path(write_ref).parent.mkdir(parents=True, exist_ok=True)
+        Path(write_ref).write_text(json.dumps(
+            {"commit": commit, "cycles": cycles, "rtol": 1e-9, "indices": tight},
+            indent=1))
+        print(f"reference written to {write_ref} (commit {commit})")
+    if reference:
+        ref = json.loads(Path(reference).read_text())
+        print(f"(b) rtol 1e-9 against the reference of commit {ref['commit'][:10]} "
+              f"({ref['cycles']} cycles)")
+        if ref["cycles"] != cycles:
+            print("    (the reference has another cycle count: give --acc-cycles "
+                  f"{ref['cycles']})")
+        for name, r in ref["indices"].items():
+            if name in tight:
+                print(f"  {name}:")
+                ok &= compare(tight[name], r, LIMITS_B, "(b)")
+    out["all_within_limits"] = bool(ok)
+    print("accuracy: " + ("all within the limits" if ok else "SOME OUTSIDE THE LIMITS"))
+    return out
+
+
+# ------------------------------------------------------------------------- peer
+def bench_peer(warm: int) -> dict[str, Any]:
+    """CVODES against scipy's BDF and LSODA on one cycle from the same state."""
+    from cdasys.solver.peer import ScipyPeer
+    m, sim = _sim("cda.yaml", {"mhsg_ctrl.method": "paper"}, warm + 1)
+    sim.run()
+    state = sim.final_state
+    out: dict[str, Any] = {}
+    for method in ("cvodes", "BDF", "LSODA"):
+        m2, s2 = _sim("cda.yaml", {"mhsg_ctrl.method": "paper"}, 1)
+        if method != "cvodes":
+            s2.peer = ScipyPeer(s2, method)
+        t0 = time.perf_counter()
+        s2.run(start=state)
+        out[method] = time.perf_counter() - t0
+        print(f"  one cycle with {method}: {out[method]:.2f} s", flush=True)
+    out["ratio_BDF"] = out["BDF"] / out["cvodes"]
+    out["ratio_LSODA"] = out["LSODA"] / out["cvodes"]
+    print(f"peer: CVODES is {out['ratio_BDF']:.0f}x faster than scipy BDF and "
+          f"{out['ratio_LSODA']:.0f}x faster than LSODA on the same compiled RHS")
+    return out
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--cycles", type=int, default=10)
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--json", help="write the results as JSON to this file")
+    ap.add_argument("--cycles", type=int, default=14)
+    ap.add_argument("--skip", type=int, default=4, help="cycles not measured at the start")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--only", nargs="*", default=[], help="runs to measure")
+    ap.add_argument("--accuracy", action="store_true")
+    ap.add_argument("--acc-cycles", type=int, default=16)
+    ap.add_argument("--reference")
+    ap.add_argument("--write-reference")
+    ap.add_argument("--peer", action="store_true")
     args = ap.parse_args()
-    os.environ.setdefault("CDASYS_CACHE", tempfile.mkdtemp(prefix="cdasys-bench-"))
-    models = ROOT / "models"
-    bench(models / "normal.yaml", args.cycles)
-    bench(models / "cda.yaml", args.cycles, label=" (no MHSG torque)")
-    for meth in ("paper", "limit_aware"):
-        bench(models / "cda.yaml", args.cycles, {"mhsg_ctrl.method": meth},
-              f" (closed loop, {meth} controller)")
+    os.environ.setdefault("CDASYS_CACHE", str(Path(tempfile.gettempdir()) / "cdasys-bench"))
+    result: dict[str, Any] = {"date": time.strftime("%Y-%m-%d"), "machine": os.uname().nodename,
+                              "cores": os.cpu_count()}
+    if args.accuracy or args.write_reference:
+        result["accuracy"] = bench_accuracy(args.acc_cycles, args.reference,
+                                            args.write_reference)
+    elif args.peer:
+        result["peer"] = bench_peer(4)
+    else:
+        result.update(bench_speed(args.cycles, args.skip, args.repeat, args.only))
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=1))
     return 0
 
 

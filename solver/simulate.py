@@ -32,6 +32,11 @@ from .pipeline import Compiled
 from .results import Result
 
 
+#: integrator counters summed per run: steps, right-hand-side evaluations, Newton matrix
+#: set-ups (Jacobian evaluations and factorisations), Newton iterations
+SOLVER_STATS = ("nsteps", "nfevals", "nlinsetups", "nniters")
+
+
 class SimulationError(RuntimeError):
     """The integrator failed. `result` holds everything computed before the failure."""
 
@@ -148,8 +153,11 @@ class Simulator:
         self.compile_time = 0.0
         if exp.compiled:
             t0 = _time.perf_counter()
+            self.rhs_operations = int(f.n_instructions())
             f, out, self.cached = compile_functions(f, out, key)
             self.compile_time = _time.perf_counter() - t0
+        #: size of the compiled right-hand side (instructions of the DAE function)
+        self.rhs_operations = int(f.n_instructions()) if not exp.compiled else 0
         self.f, self.out, self.key = f, out, key
         from .dae import split_quadratures
         self.dyn, self.quad = split_quadratures(
@@ -160,6 +168,8 @@ class Simulator:
         self._out_maps: dict[int, ca.Function] = {}
         self.run_time = 0.0
         self.split: dict[str, float] = {}
+        #: integrator statistics summed over the run's segments (CVODES/IDAS counters)
+        self.solver_stats: dict[str, int] = dict.fromkeys(SOLVER_STATS, 0)
         self.plugin = exp.solver if exp.solver != "auto" else ("cvodes" if dae.is_ode
                                                                  else "idas")
         if self.plugin == "cvodes" and not dae.is_ode:
@@ -202,12 +212,14 @@ class Simulator:
         """Integrate from start to stop; blocks and events between segments. The wall
         time of the run (without building and compiling) is kept in `run_time`."""
         t_wall = _time.perf_counter()
-        self.split = {"outputs": 0.0, "sampled blocks": 0.0}
+        self.split = {"integration": 0.0, "outputs": 0.0, "sampled blocks": 0.0}
+        self.solver_stats = dict.fromkeys(SOLVER_STATS, 0)
+        self.last_time = self.exp.start_time
         try:
             return self._run(on_segment)
         finally:
             self.run_time = _time.perf_counter() - t_wall
-            self.split["integration and events"] = self.run_time - sum(self.split.values())
+            self.split["events and Python"] = self.run_time - sum(self.split.values())
 
     def _run(self, on_segment: Callable[[float], None] | None = None) -> Result:
         dae, exp = self.dae, self.exp
@@ -321,6 +333,7 @@ class Simulator:
                 if stops:
                     self.stopped_by = f"{stops[0][0]}: {stops[0][1]}"
                     break
+                self.last_time = t_cur
                 if on_segment:
                     on_segment(cur)
         except SimulationError as err:
@@ -443,10 +456,15 @@ class Simulator:
                    ) -> tuple[np.ndarray, np.ndarray]:
         I = self.integrator(grid)
         pp = np.concatenate([p, state["d"], extra, self.dae.x_nom, self.dae.z_nom])
+        t_i = _time.perf_counter()
         try:
             r = I(x0=self._dyn_part(state["x"]), z0=state["z"], p=pp)
         except RuntimeError as exc:
             raise self._failure(state, p, cur, b, t_cur, exc) from None
+        self.split["integration"] += _time.perf_counter() - t_i
+        st = I.stats()
+        for k_ in SOLVER_STATS:
+            self.solver_stats[k_] += int(st.get(k_, 0))
         xs = self._full_states(state["x"], r)
         zs = (r["zf"].full().reshape(len(state["z"]), -1) if len(state["z"])
               else np.zeros((0, xs.shape[1])))
