@@ -31,7 +31,6 @@ from .dae import compile_functions, segment_functions
 from .pipeline import Compiled
 from .results import Result
 
-
 #: integrator counters summed per run: steps, right-hand-side evaluations, Newton matrix
 #: set-ups (Jacobian evaluations and factorisations), Newton iterations
 SOLVER_STATS = ("nsteps", "nfevals", "nlinsetups", "nniters")
