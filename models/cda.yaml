@@ -26,8 +26,9 @@ components:
   three_way: {params: {x_start: 1, A_leak: $leak}}
   manifold2: {params: {p_start: $p_loop, T_start: $T_loop}}
   collector14: {params: {p_start: $p_loop, T_start: $T_loop}}
-  cyl1: {params: {p_start: $p_loop, T_start: $T_loop}}
-  cyl4: {params: {p_start: $p_loop, T_start: $T_loop}}
+  # cylinders 1 and 4 never fire in this run: built without combustion (no flame maths)
+  cyl1: {params: {p_start: $p_loop, T_start: $T_loop, combustion: false}}
+  cyl4: {params: {p_start: $p_loop, T_start: $T_loop, combustion: false}}
 
 # `cdasys run models/cda.yaml`: the engine without and with each MHSG controller
 study:

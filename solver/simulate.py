@@ -324,7 +324,7 @@ class Simulator:
                 cur = b
                 vals = outv[:, -1]
                 if due:
-                    self._apply_events(due, vals, state)
+                    self._apply_events(due, vals, state, t_cur, cur)
                 self._call_blocks(instants.get(round(b, 12), []), b, t_cur, vals,
                                   res_res, res_s, res_t, last_sample, state)
                 prog.update(cur - s0)
@@ -402,13 +402,18 @@ class Simulator:
         out.sort()
         return out
 
-    def _apply_events(self, due: list[int], vals: np.ndarray,
-                      state: dict[str, np.ndarray]) -> None:
+    def _apply_events(self, due: list[int], vals: np.ndarray, state: dict[str, np.ndarray],
+                      t: float, s: float) -> None:
         dae = self.dae
         for j in due:
             comp, ev, need_idx = self.events[j]
             new: dict[str, float] = {}
-            for n, v in (ev.action(self._values(need_idx, vals)) or {}).items():
+            try:
+                acts = ev.action(self._values(need_idx, vals)) or {}
+            except ValueError as exc:
+                raise SimulationError(f"simulation stopped at {self._where(t, s)}, event "
+                                      f"{ev.name} of {comp.name}: {exc}") from None
+            for n, v in acts.items():
                 if np.ndim(v) > 0:      # an array variable: its elements n[1], n[2], ...
                     new.update({f"{n}[{k_ + 1}]": float(vk)
                                 for k_, vk in enumerate(np.ravel(v))})

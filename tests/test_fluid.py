@@ -37,9 +37,11 @@ def test_orifice_against_isentropic_nozzle(pa, pb):
 
 
 def test_orifice_smooth_through_zero_flow():
-    """The flow law is continuous and monotonic through zero pressure difference."""
+    """The flow law is continuous and monotonic through zero pressure difference, and
+    exactly the isentropic nozzle outside the regularisation band |dp| < dp_small."""
+    from cdasys.components.fluid.flow import DP_SMALL
     flows = []
-    dps = np.linspace(-20.0, 20.0, 41)
+    dps = np.linspace(-4 * DP_SMALL, 4 * DP_SMALL, 41)
     for dp in dps:
         b = Bench("Orifice", A="1 cm^2", medium="air_const")
         b.attach("port_a", "Ambient", p=f"{1e5 + dp} Pa", T="300 K", medium="air_const")
@@ -48,9 +50,17 @@ def test_orifice_smooth_through_zero_flow():
     flows = np.array(flows)
     assert np.all(np.diff(flows) > 0)
     assert flows[20] == pytest.approx(0.0, abs=1e-12)
-    # far from zero the regularisation vanishes: within 0.3 % at 10 dp_small
-    ref = heywood_mass_flow(0.61e-4, 1e5 + 20.0, 300.0, 1e5)
-    assert flows[-1] == pytest.approx(ref, rel=3e-3)
+    for k in (0, 5, 10, 30, 35, 40):                   # |dp| >= dp_small: exact
+        dp = dps[k]
+        ref = heywood_mass_flow(0.61e-4, 1e5 + dp, 300.0, 1e5) if dp > 0 else \
+            -heywood_mass_flow(0.61e-4, 1e5, 300.0, 1e5 + dp)
+        assert flows[k] == pytest.approx(ref, rel=1e-9)
+    # C1 at the edge of the band: the slopes on either side of dp_small agree
+    from cdasys.components.fluid.flow import signed_root
+    h = 1e-4 * DP_SMALL
+    lo = (signed_root(DP_SMALL - h, DP_SMALL) - signed_root(DP_SMALL - 2 * h, DP_SMALL)) / h
+    hi = (signed_root(DP_SMALL + 2 * h, DP_SMALL) - signed_root(DP_SMALL + h, DP_SMALL)) / h
+    assert lo == pytest.approx(hi, rel=1e-3)
 
 
 def test_blowdown_against_isentropic_solution(models):

@@ -18,7 +18,7 @@ from ..base import (
     eq,
     inStream,
 )
-from ..fluid.flow import two_way
+from ..fluid.flow import DP_SMALL, two_way
 from ..fluid.media import MEDIA_NAMES, _k, medium
 from ..fluid.streams import mixture, stream_flow
 from ..fluid.valves import PartialRestriction
@@ -68,7 +68,8 @@ class ThreeWayValve(Component):
     x_start = Parameter("1", 0.0, "position at the start (0: to out_a)", min=-0.05, max=1.05)
     medium = Parameter(kind="str", default="engine_gas", choices=MEDIA_NAMES,
                        description="gas medium")
-    dp_small = Parameter("Pa", 1.0, "regularisation of the flow law near zero flow")
+    dp_small = Parameter("Pa", DP_SMALL, "regularisation of the flow law near zero flow",
+                         min=0.0, min_inclusive=False)
     command = RealInput("1", "0: to out_a (main exhaust), 1: to out_b (recirculation)")
     x_act = Variable("1", description="actuator state")
     x = Variable("1", description="position, 0..1")

@@ -24,10 +24,11 @@ from ..base import (
     eq,
     inStream,
 )
+from ..fluid.flow import smoothstep
 from ..fluid.media import MEDIA_NAMES, _k, medium
 from ..fluid.streams import inflow, stream_flow
 from ..fluid.thermo import AFR_STOICH, H_VAP_FUEL
-from . import flame
+from . import flame, zones
 from . import geometry as geo
 
 FOUR_PI = 4.0 * math.pi
@@ -43,37 +44,51 @@ class Cylinder(Component):
     residual and EGR) and burned (b: what the flame burned this cycle), ideal gases with
     NASA-7 properties (`fluid/thermo.py`), each of three lumps (air, fuel vapour, burned
     gas). States: the total masses of the lumps (m_a, m_f, m_bg), the burned zone's mass
-    M_b and its fuel and burned-gas lumps MXb, p, T_u, T_b, and the flame's entrained mass
-    M_e. The unburned zone is the rest: m_u = m - M_b, composition X_u = (m_f - MXb_1,
-    m_bg - MXb_2) / m_u. Mass burning at the rate dM_b/dt takes the unburned zone's
-    composition and turns into its products X_p(X_u): the fuel it can burn with its air
-    becomes burned gas, the excess air (lean) or the excess fuel (rich) passes into the
-    burned zone unchanged, so X_u stays what it was and the burned zone's composition X_b
-    = MXb / M_b is exactly the mixture of what it received::
+    M_b and its fuel and burned-gas lumps MXb, the zone temperatures T_u, T_b, and the
+    flame's entrained mass M_e. The unburned zone is the rest: m_u = m - M_b, X_u = (m_f -
+    MXb_1, m_bg - MXb_2) / m_u. Mass burning at the rate w = dM_b/dt takes the unburned
+    zone's composition and turns into its products X_p(X_u) (`zones.py`: the excess air of
+    a lean or the excess fuel of a rich mixture passes unchanged), so X_u stays what it
+    was and X_b = MXb / M_b is exactly the mixture of what the burned zone received::
 
-        dM_b/dt = w,  dMXb/dt = w X_p(X_u),  fuel converted w fb(X_u),
-        fb = min(f_u, a_u / AFR_st)   (per unit mass burned)
+        dM_b/dt = w,  dMXb/dt = w X_p(X_u),  fuel converted w fb(X_u)
 
-    With V_u = m_u R(X_u) T_u / p and V_b = M_b R(X_b) T_b / p::
+    The pressure is algebraic, the gas law of the two zones, p = (m_u R_u T_u + M_b R_b
+    T_b) / V (no drift between the zones' volumes and V). The first laws of the zones, per
+    unit mass (v = R T / p their specific volumes), so that neither becomes singular when
+    its zone is nearly empty::
 
-        V dp/dt + p dV/dt = R_u (dm_u/dt T_u + m_u dT_u/dt) + T_u m_u dR_u/dt
-                            + R_b (w T_b + M_b dT_b/dt) + T_b w (R(X_p) - R_b)
-        m_u cp_u dT_u/dt - V_u dp/dt = Q_u + sum_in m_j (h_j - h(T_u, X_j))
-                                       + m_inj (h_inj - h_fuel(T_u))    (unburned zone)
-        M_b cp_b dT_b/dt - V_b dp/dt = Q_b + w (h(T_u, X_u) - h(T_b, X_p))  (burned zone)
+        cp_u dT_u/dt - v_u dp/dt = q_u + [sum_in m_j (h_j - h(T_u, X_j))
+                                          + m_inj (h_inj - h_fuel(T_u))] / m_u
+        cp_b dT_b/dt - v_b dp/dt = q_b + w (h(T_u, X_u) - h(T_b, X_p)) / M_b
+        q_z = h_w A_w (T_wall - T_z) R_z T_z / (p V)      (the zone's share of the wall
+                                                          heat by volume, per unit mass)
 
-    the first laws of the zones in enthalpy form, each with its own composition (cp_b of
-    X_b, the enthalpy of the products entering at X_p), so the energy of the whole charge
-    is conserved for any mixture, lean or rich. Outside combustion M_b = 0 and the
-    unburned zone is the whole charge (one zone). A tiny mass m_eps keeps an empty zone's
-    equation regular; the zones exchange a heat m_eps cp (T_u - T_b)/tau_eps, which
-    conserves energy. U = m_u u(T_u, X_u) + M_b u(T_b, X_b) is the charge's internal
-    energy (absolute), an energy account.
+    and dp/dt from the derivative of the gas law with these, explicitly::
+
+        (V_u / gamma_u + V_b / gamma_b) dp/dt = - p dV/dt + R_u T_u dm_u/dt
+            + T_u m_u dR_u/dt + R_b T_b w + T_b w (R(X_p) - R_b)
+            + m_u R_u (q_u + e_u) / cp_u + M_b R_b (q_b + e_b) / cp_b
+
+    (e_z the bracketed terms). Each zone carries its own composition (cp_b of X_b, the
+    enthalpy of the products entering at X_p), so the energy of the whole charge is
+    conserved for any mixture, lean or rich. Outside combustion M_b = 0 and the unburned
+    zone is the whole charge (one zone; T_b is then not used). U = m_u u(T_u, X_u) + M_b
+    u(T_b, X_b) is the charge's internal energy (absolute), an energy account. A mass
+    m_eps (1e-12 kg) keeps the divisions by a zone's mass regular; it multiplies only
+    terms that vanish with the zone (inflows into an empty zone), not the energy.
+
+    combustion = false (structural): a cylinder built never to fire (the deactivated
+    cylinders of a CDA engine): one zone, no flame, no burned zone; the ECU must not ask
+    it to fire (an error at its spark).
 
     Combustion (paper Eqs. 1-7, `flame.py`): at the spark (an event at theta =
     -spark_advance) a kernel of radius R_kernel is burned adiabatically at constant volume;
-    then dM_e/dt = rho_u A_e (S_T + S_L), dM_b/dt = (M_e - M_b)/tau_b with the flame front a
-    sphere at the spark plug clipped by liner and piston. At theta_merge (after combustion,
+    then dM_e/dt = rho_u A_e (S_T + S_L) l, dM_b/dt = (M_e - M_b)/tau_b with the flame front
+    a sphere at the spark plug clipped by liner and piston; l falls smoothly (C1) from 1 to
+    0 over the last 1 % of the charge that the flame can reach, eta_comb m (eta_comb:
+    the combustion efficiency, the share of the charge the flame burns; the rest mixes in
+    unburned at the merge). At theta_merge (after combustion,
     before the exhaust valve opens) the zones are mixed at constant internal energy and
     mass (an event: the lumps of both zones add up, T from U, p from the gas law).
 
@@ -163,10 +178,12 @@ class Cylinder(Component):
     inj_duration = Parameter("rad", math.radians(30.0), "injection duration",
                              min=0.0, min_inclusive=False)
     T_fuel = Parameter("K", 300.0, "fuel temperature", min=0.0, min_inclusive=False)
-    m_eps = Parameter("kg", 1e-12, "mass that keeps an empty zone regular", min=0.0,
-                      min_inclusive=False)
-    tau_eps = Parameter("s", 1e-4, "time constant of the empty-zone heat exchange",
-                        min=0.0, min_inclusive=False)
+    m_eps = Parameter("kg", 1e-12, "mass that keeps the divisions by a zone's mass regular",
+                      min=0.0, min_inclusive=False)
+    eta_comb = Parameter("1", 0.999, "combustion efficiency: share of the charge the flame "
+                         "reaches", min=0.5, max=0.9999)
+    combustion = Parameter(kind="bool", default=True,
+                           description="false: built never to fire (one zone, no flame)")
 
     # inputs and outputs
     spark_advance = RealInput("rad", "spark advance before firing TDC", default=0.0)
@@ -183,7 +200,8 @@ class Cylinder(Component):
     m_a = Variable("kg", description="mass of air", nominal=1e-4)
     m_f = Variable("kg", description="mass of fuel vapour", nominal=1e-5)
     m_bg = Variable("kg", description="mass of burned gas", nominal=1e-4)
-    p = Variable("Pa", 1e5, "pressure", nominal=1e6)
+    p = Variable("Pa", 1e5, "pressure (the gas law of the zones)", nominal=1e6)
+    dp_dt = Variable("Pa/s", description="rate of change of the pressure", nominal=1e8)
     T_u = Variable("K", 320.0, "unburned-zone temperature", nominal=500.0)
     T_b = Variable("K", 320.0, "burned-zone temperature", nominal=1500.0)
     M_e = Variable("kg", description="mass entrained by the flame this cycle", nominal=1e-4)
@@ -250,8 +268,8 @@ class Cylinder(Component):
         med = medium(self.medium)
         B, S, l, CR = self.B, self.S, self.l_rod, self.CR
         Ap = geo.piston_area(B)
-        Vd = geo.displacement(B, S)
         K = _k(self.p, 1.0, "K")
+        fire = bool(self.param["combustion"])
 
         th = self.phi - self.theta_tdc
         s1 = geo.piston_velocity_factor(th, S, l)        # ds/dtheta
@@ -261,25 +279,23 @@ class Cylinder(Component):
         eps = self.m_eps
 
         # zones and compositions: the unburned zone is what is not in the burned zone
-        m_u = self.m - self.M_b
-        m_up = fn.fmax(m_u, 0 * m_u)            # the flame may overshoot m by rounding
-        m_ue = m_up + eps
-        Xu = fn.vertcat(self.m_f - self.MXb[0], self.m_bg - self.MXb[1]) / m_ue
-        f_u, b_u = Xu[0], Xu[1]
-        a_u = 1.0 - f_u - b_u
-        # fuel burned per unit mass of unburned mixture: all of it (lean), or what its
-        # air can burn (rich); the rest passes into the burned zone as it is
-        fuel_burned = fn.fmin(fn.fmax(f_u, 0 * f_u), fn.fmax(a_u, 0 * a_u) / AFR_STOICH)
-        Xp = fn.vertcat(f_u - fuel_burned, b_u + (1.0 + AFR_STOICH) * fuel_burned)
-        # burned zone composition, exact while it exists (ign = 1: M_b >= the kernel)
-        Xb = self.MXb / (self.M_b + eps * (1.0 - self.ign))
-        R_u, R_b, R_p = med.R(Xu, K), med.R(Xb, K), med.R(Xp, K)
-        cp_u, cp_b = med.cp(self.T_u, Xu), med.cp(self.T_b, Xb)
-        h_u, h_p = med.h(self.T_u, Xu), med.h(self.T_b, Xp)
-        V_u = m_up * R_u * self.T_u / self.p
-        V_b = self.M_b * R_b * self.T_b / self.p
+        if fire:
+            m_u = self.m - self.M_b
+            m_up = fn.fmax(m_u, 0 * m_u)        # the flame may overshoot m by rounding
+            Xu = fn.vertcat(self.m_f - self.MXb[0], self.m_bg - self.MXb[1]) / (m_up + eps)
+            fb, Xp0, Xp1 = zones.products(Xu[0], Xu[1])
+            Xp = fn.vertcat(Xp0, Xp1)
+            Xb = self.MXb / (self.M_b + eps * (1.0 - self.ign))
+            R_b, R_p = med.R(Xb, K), med.R(Xp, K)
+            cp_b = med.cp(self.T_b, Xb)
+        else:
+            m_up = self.m
+            Xu = fn.vertcat(self.m_f, self.m_bg) / self.m
+        R_u, cp_u, h_u = med.R(Xu, K), med.cp(self.T_u, Xu), med.h(self.T_u, Xu)
         Xtot = fn.vertcat(self.m_f / self.m, self.m_bg / self.m)
         R_mix = med.R(Xtot, K)
+        pV_u = m_up * R_u * self.T_u                      # p V_u
+        pV_b = self.M_b * R_b * self.T_b if fire else 0 * pV_u
 
         eqs = [
             eq(self.phi, self.flange.phi),
@@ -287,13 +303,16 @@ class Cylinder(Component):
             eq(self.theta, fn.wrap(th, FOUR_PI)),
             eq(self.V, geo.volume(th, B, S, l, CR)),
             eq(self.m, self.m_a + self.m_f + self.m_bg),
+            eq(self.p, (pV_u + pV_b) / self.V, "gas law of the two zones"),
             eq(self.T, self.p * self.V / (self.m * R_mix)),
             eq(self.x_b, self.M_b / self.m),
-            eq(self.U, m_up * med.u(self.T_u, Xu) + self.M_b * med.u(self.T_b, Xb),
-               "internal energy of the charge (account)"),
         ]
+        U = m_up * med.u(self.T_u, Xu)
+        if fire:
+            U = U + self.M_b * med.u(self.T_b, Xb)
+        eqs.append(eq(self.U, U, "internal energy of the charge (account)"))
 
-        # ports: flows into the unburned zone
+        # ports: flows into the unburned zone; what flows out leaves at its state
         dm_a = dm_f = dm_b = 0 * self.m / _k(self.p, 1.0, "s")
         E_flow = 0 * self.p * dVdt
         R_flow = 0 * R_u * dm_a
@@ -309,7 +328,6 @@ class Cylinder(Component):
             dm_f = dm_f + dmX[0]
             dm_b = dm_b + dmX[1]
             dm_a = dm_a + mf - dmX[0] - dmX[1]
-            # what flows out leaves at the unburned zone's state: only inflows change it
             E_flow = E_flow + m_in * (hin - med.h(self.T_u, Xin))
             R_flow = R_flow + m_in * (med.R(Xin, K) - R_u)
             H_flow = H_flow + stream_flow(mf, hin, h_u)
@@ -326,76 +344,52 @@ class Cylinder(Component):
         h_fu = med.h_lumps(self.T_u)[1]
         R_fuel = _k(self.p, med.R_lumps[1], "J/(kg*K)")
 
-        # flame
-        rho_u = self.p / (R_u * self.T_u)
-        V_f = V_b + (self.M_e - self.M_b) / rho_u
+        # wall heat (Woschni), shared by the zones by volume
         h_ch = geo.chamber_height(self.V, B)
-        R_f = flame.flame_radius(V_f, B / 2.0, h_ch)
-        A_e = flame.sphere_area(R_f, B / 2.0, h_ch)
-        rho_s = self.p_s / (R_u * self.T_s)
-        u_p = self.C_u * Sp * (rho_u / rho_s) ** (1.0 / 3.0)
-        L_i = self.C_L * geo.chamber_height(self.V_s, B) * (rho_s / rho_u) ** (1.0 / 3.0)
-        Re_t = rho_u * u_p * L_i / flame.viscosity_air(self.T_u)
-        phi_eq = AFR_STOICH * f_u / fn.fmax(a_u, 1e-6 + 0 * a_u)
-        # the Metghalchi-Keck fit holds for phi 0.8-1.5 and turns negative below 0.52:
-        # clamp phi to 0.7-1.6 and keep S_L above 1 cm/s (a lean limit, not a flame model)
-        phi_c = fn.clip(phi_eq, 0.7, 1.6)
-        S_L = fn.fmax(flame.laminar_speed(phi_c, self.T_u, self.p, b_u, self.C_DE),
-                      _k(self.p, 0.01, "m/s"))
-        S_T = flame.turbulent_speed(u_p, R_f, L_i, self.C_TFS, self.C_FKG)
-        lam = flame.taylor_microscale(L_i, Re_t, self.C_TLS)
-        tau_b = lam / S_L
-        left = fn.clip((self.m - self.M_e) / (0.01 * self.m), 0.0, 1.0)
-        eqs += [
-            eq(self.S_L, S_L), eq(self.u_prime, u_p), eq(self.R_f, R_f), eq(self.A_e, A_e),
-            eq(der(self.M_e), self.ign * rho_u * self.A_e * (S_T + self.S_L) * left,
-               "entrainment (1)"),
-            eq(self.burn_rate, self.ign * (self.M_e - self.M_b) / tau_b, "burn-up (2)"),
-            eq(der(self.M_b), self.burn_rate),
-            eq(der(self.MXb), self.burn_rate * Xp, "burned zone lumps"),
-        ]
-        conv = self.burn_rate * fuel_burned          # fuel converted per second
+        burning = self.M_b / (self.M_b + 1e-3 * self.m) if fire else 0 * self.x_b
+        eqs += self._woschni(Sp, burning, K)
+        wall = fn.pi * B * B / 4.0 * (1.0 + self.head_area_factor) + fn.pi * B * h_ch
+        hA = self.h_w * wall
+        q_u = hA * (self.T_wall - self.T_u) * R_u * self.T_u / (self.p * self.V)
+        e_u = (E_flow + m_inj_rate * (h_inj - h_fu)) / (m_up + eps)
+        Q_dot = m_up * q_u
 
-        # composition
+        dm_u = dm_a + dm_f + dm_b + m_inj_rate
+        # the derivative of the gas law, with dT_z = (q_z + e_z + v_z dp) / cp_z
+        num = (-self.p * dVdt + R_u * self.T_u * dm_u
+               + self.T_u * (R_flow + m_inj_rate * (R_fuel - R_u))
+               + m_up * R_u * (q_u + e_u) / cp_u)
+        den = pV_u / self.p * (1.0 - R_u / cp_u)
+        conv = 0 * dm_u
+        if fire:
+            eqs += self._flame(Xu, R_u, h_ch, Sp)
+            w = self.burn_rate
+            conv = w * fb                                  # fuel converted per second
+            h_p = med.h(self.T_b, Xp)
+            q_b = hA * (self.T_wall - self.T_b) * R_b * self.T_b / (self.p * self.V)
+            e_b = w * (h_u - h_p) / (self.M_b + eps)
+            Q_dot = Q_dot + self.M_b * q_b
+            num = (num - R_u * self.T_u * w + R_b * self.T_b * w + self.T_b * w * (R_p - R_b)
+                   + self.M_b * R_b * (q_b + e_b) / cp_b)
+            den = den + pV_b / self.p * (1.0 - R_b / cp_b)
+            eqs += [
+                eq(der(self.MXb), w * Xp, "burned zone lumps"),
+                eq(cp_b * der(self.T_b), q_b + e_b + R_b * self.T_b / self.p * self.dp_dt,
+                   "burned zone energy, per unit mass"),
+            ]
+        else:
+            eqs += [eq(self.M_b, 0 * self.m), eq(self.MXb, 0 * self.MXb),
+                    eq(self.M_e, 0 * self.m), eq(self.T_b, self.T_u),
+                    eq(self.burn_rate, 0 * dm_u), eq(self.S_L, 0 * Sp),
+                    eq(self.u_prime, 0 * Sp), eq(self.R_f, 0 * h_ch), eq(self.A_e, 0 * Ap)]
         eqs += [
+            eq(self.dp_dt, num / den, "derivative of the gas law"),
+            eq(cp_u * der(self.T_u), q_u + e_u + R_u * self.T_u / self.p * self.dp_dt,
+               "unburned zone energy, per unit mass"),
+            eq(self.Q_dot, Q_dot),
             eq(der(self.m_f), dm_f + m_inj_rate - conv, "fuel balance"),
             eq(der(self.m_a), dm_a - AFR_STOICH * conv, "air balance"),
             eq(der(self.m_bg), dm_b + (1.0 + AFR_STOICH) * conv, "burned gas balance"),
-        ]
-
-        # wall heat (Woschni)
-        s_gx = fn.step(tw - self.theta_EVO, 0.02) * fn.step(self.theta_IVC - tw, 0.02)
-        C1 = self.C1_cc + (self.C1_gx - self.C1_cc) * s_gx
-        p_mot = self.p_s * (self.V_s / self.V) ** 1.32
-        burning = self.M_b / (self.M_b + 1e-3 * self.m)
-        w = C1 * Sp + burning * self.C2 * Vd * self.T_s / (self.p_s * self.V_s) * fn.pos(
-            self.p - p_mot, _k(self.p, 1e3, "Pa"))
-        w = w + _k(self.p, 1e-3, "m/s")
-        wall = fn.pi * B * B / 4.0 * (1.0 + self.head_area_factor) + fn.pi * B * h_ch
-        if self.heat_transfer:
-            h_wo = (self.C_w * _k(self.p, 1.0, "W/(m^2*K)") * (B / _k(B, 1.0, "m")) ** -0.2
-                    * (self.p / _k(self.p, 1e3, "Pa")) ** 0.8 * (self.T / K) ** -0.55
-                    * (w / _k(self.p, 1.0, "m/s")) ** 0.8)
-        else:
-            h_wo = 0 * _k(self.p, 1.0, "W/(m^2*K)")
-        Q_u = self.h_w * wall * (V_u / self.V) * (self.T_wall - self.T_u)
-        Q_b = self.h_w * wall * (V_b / self.V) * (self.T_wall - self.T_b)
-        q_x = eps * cp_u * (self.T_b - self.T_u) / self.tau_eps   # empty-zone exchange
-        eqs += [eq(self.h_w, h_wo), eq(self.Q_dot, Q_u + Q_b)]
-
-        # zones: gas law (differentiated), unburned and burned energy
-        dm_u = dm_a + dm_f + dm_b + m_inj_rate - self.burn_rate
-        eqs += [
-            eq(self.V * der(self.p) + self.p * dVdt,
-               R_u * (dm_u * self.T_u + m_up * der(self.T_u))
-               + self.T_u * (R_flow + m_inj_rate * (R_fuel - R_u))
-               + R_b * (self.burn_rate * self.T_b + self.M_b * der(self.T_b))
-               + self.T_b * self.burn_rate * (R_p - R_b),
-               "ideal gas law, differentiated"),
-            eq(m_ue * cp_u * der(self.T_u) - V_u * der(self.p),
-               Q_u + E_flow + m_inj_rate * (h_inj - h_fu) + q_x, "unburned zone energy"),
-            eq((self.M_b + eps) * cp_b * der(self.T_b) - V_b * der(self.p),
-               Q_b + self.burn_rate * (h_u - h_p) - q_x, "burned zone energy"),
         ]
 
         # crank torque and held / accounting states
@@ -418,28 +412,79 @@ class Cylinder(Component):
         ]
         return eqs
 
+    def _woschni(self, Sp: Any, burning: Any, K: Any) -> list[Any]:
+        """Woschni's heat transfer coefficient (Heywood 1988 Eq. 12.19)."""
+        B, Vd = self.B, geo.displacement(self.B, self.S)
+        tw = self.theta
+        s_gx = fn.step(tw - self.theta_EVO, 0.02) * fn.step(self.theta_IVC - tw, 0.02)
+        C1 = self.C1_cc + (self.C1_gx - self.C1_cc) * s_gx
+        p_mot = self.p_s * (self.V_s / self.V) ** 1.32
+        w = C1 * Sp + burning * self.C2 * Vd * self.T_s / (self.p_s * self.V_s) * fn.pos(
+            self.p - p_mot, _k(self.p, 1e3, "Pa"))
+        w = w + _k(self.p, 1e-3, "m/s")
+        if self.heat_transfer:
+            h_wo = (self.C_w * _k(self.p, 1.0, "W/(m^2*K)") * (B / _k(B, 1.0, "m")) ** -0.2
+                    * (self.p / _k(self.p, 1e3, "Pa")) ** 0.8 * (self.T / K) ** -0.55
+                    * (w / _k(self.p, 1.0, "m/s")) ** 0.8)
+        else:
+            h_wo = 0 * _k(self.p, 1.0, "W/(m^2*K)")
+        return [eq(self.h_w, h_wo)]
+
+    def _flame(self, Xu: Any, R_u: Any, h_ch: Any, Sp: Any) -> list[Any]:
+        """The SI turbulent flame (paper Eqs. 1-7, `flame.py`)."""
+        B = self.B
+        f_u, b_u = Xu[0], Xu[1]
+        a_u = 1.0 - f_u - b_u
+        rho_u = self.p / (R_u * self.T_u)
+        V_b = self.V - fn.fmax(self.m - self.M_b, 0 * self.m) / rho_u   # burned volume
+        V_f = V_b + (self.M_e - self.M_b) / rho_u
+        R_f = flame.flame_radius(V_f, B / 2.0, h_ch)
+        A_e = flame.sphere_area(R_f, B / 2.0, h_ch)
+        rho_s = self.p_s / (R_u * self.T_s)
+        u_p = self.C_u * Sp * (rho_u / rho_s) ** (1.0 / 3.0)
+        L_i = self.C_L * geo.chamber_height(self.V_s, B) * (rho_s / rho_u) ** (1.0 / 3.0)
+        Re_t = rho_u * u_p * L_i / flame.viscosity_air(self.T_u)
+        phi_eq = AFR_STOICH * f_u / fn.fmax(a_u, 1e-6 + 0 * a_u)
+        # the Metghalchi-Keck fit holds for phi 0.8-1.5 and turns negative below 0.52:
+        # clamp phi to 0.7-1.6 and keep S_L above 1 cm/s (a lean limit, not a flame model)
+        phi_c = fn.clip(phi_eq, 0.7, 1.6)
+        S_L = fn.fmax(flame.laminar_speed(phi_c, self.T_u, self.p, b_u, self.C_DE),
+                      _k(self.p, 0.01, "m/s"))
+        S_T = flame.turbulent_speed(u_p, R_f, L_i, self.C_TFS, self.C_FKG)
+        lam = flame.taylor_microscale(L_i, Re_t, self.C_TLS)
+        tau_b = lam / S_L
+        # entrainment ends smoothly over the last 1 % of what the flame can reach
+        reach = (self.eta_comb * self.m - self.M_e) / (0.01 * self.m)
+        left = smoothstep(2.0 * reach - 1.0)
+        return [
+            eq(self.S_L, S_L), eq(self.u_prime, u_p), eq(self.R_f, R_f), eq(self.A_e, A_e),
+            eq(der(self.M_e), self.ign * rho_u * self.A_e * (S_T + self.S_L) * left,
+               "entrainment (1)"),
+            eq(self.burn_rate, self.ign * (self.M_e - self.M_b) / tau_b, "burn-up (2)"),
+            eq(der(self.M_b), self.burn_rate),
+        ]
+
     # --------------------------------------------------------------------- events
     def crank_events(self) -> list[CrankEvent]:
         tdc = float(self.param["theta_tdc"])
+        if not self.param["combustion"]:
+            return [CrankEvent("spark", lambda v: tdc - v["spark_advance"],
+                               self._no_spark, ("spark_advance", "deac"))]
         merge = float(self.param["theta_merge"])
-        needs = ("spark_advance", "deac", "m_a", "m_f", "m_bg", "p", "T_u", "T_b", "M_b",
-                 "MXb", "M_e", "V", "m", "ign", "m_conv")
+        needs = ("spark_advance", "deac", "m_a", "m_f", "m_bg", "T_u", "T_b", "M_b",
+                 "MXb", "M_e", "V", "m", "ign", "m_conv", "p")
         return [
             CrankEvent("spark", lambda v: tdc - v["spark_advance"], self._spark, needs),
             CrankEvent("merge", lambda v: tdc + merge, self._merge, needs),
         ]
 
-    @staticmethod
-    def _zones(v: dict[str, Any]) -> dict[str, Any]:
-        """Masses and compositions of the zones from the states (no clipping)."""
-        m = v["m_a"] + v["m_f"] + v["m_bg"]
-        M_b = float(v["M_b"])
-        MXb = np.asarray(v["MXb"], dtype=float).reshape(2)
-        m_u = m - M_b
-        un = np.array([v["m_f"], v["m_bg"]]) - MXb
-        Xu = un / m_u if m_u > 0 else np.zeros(2)
-        Xb = MXb / M_b if M_b > 0 else np.zeros(2)
-        return {"m": m, "m_u": max(m_u, 0.0), "M_b": M_b, "Xu": Xu, "Xb": Xb}
+    def _no_spark(self, v: dict[str, Any]) -> dict[str, Any]:
+        if v["deac"] < 0.5:
+            raise ValueError(
+                f"{self.name} was built without combustion (combustion: false) but is "
+                "asked to fire (its deac input is 0): build it with combustion: true, or "
+                "keep it deactivated")
+        return {}
 
     def _spark(self, v: dict[str, Any]) -> dict[str, Any]:
         """Ignite: burn a kernel of radius R_kernel adiabatically at constant volume (its
@@ -447,30 +492,27 @@ class Cylinder(Component):
         if v["deac"] > 0.5 or v["ign"] > 0.5:
             return {}
         med = medium(self.param["medium"])
-        z = self._zones(v)
+        z = zones.zones(v)
         Xu = z["Xu"]
-        f_u, b_u = Xu
-        fb = min(max(f_u, 0.0), max(1.0 - f_u - b_u, 0.0) / AFR_STOICH)
+        fb, Xp0, Xp1 = zones.products(float(Xu[0]), float(Xu[1]))
         if fb < 1e-4:           # nothing to burn (motored or too lean)
             return {}
-        Xp = np.array([f_u - fb, b_u + (1 + AFR_STOICH) * fb])
+        Xp = np.array([Xp0, Xp1])
         T_u = v["T_u"]
         u_target = float(med.u(T_u, Xu))
-        T_b = _solve_T(lambda T: float(med.u(T, Xp)) - u_target,
-                       lambda T: float(med.cv(T, Xp)), 2200.0)
+        T_b = zones.solve_T(lambda T: float(med.u(T, Xp)) - u_target,
+                            lambda T: float(med.cv(T, Xp)), 2200.0)
         B = self.param["B"]
         h = v["V"] / (math.pi * B * B / 4)
         V_k = float(flame.sphere_volume(self.param["R_kernel"], B / 2, h))
         R_b = float(med.R(Xp))
-        R_u = float(med.R(Xu))
-        # kernel mass from the constant-volume split of the charge
+        # kernel mass from the constant-volume split of the charge (the pressure then
+        # follows from the gas law of the two zones)
         M_k = v["p"] * V_k / (R_b * T_b)
         M_k = min(M_k, 0.01 * z["m"])
         conv = M_k * fb
-        m_u = z["m"] - M_k
-        p_new = (m_u * R_u * T_u + M_k * R_b * T_b) / v["V"]
-        return {"M_e": M_k, "M_b": M_k, "MXb": M_k * Xp, "T_b": T_b, "p": p_new,
-                "ign": 1.0, "m_f": v["m_f"] - conv, "m_a": v["m_a"] - AFR_STOICH * conv,
+        return {"M_e": M_k, "M_b": M_k, "MXb": M_k * Xp, "T_b": T_b, "ign": 1.0,
+                "m_f": v["m_f"] - conv, "m_a": v["m_a"] - AFR_STOICH * conv,
                 "m_bg": v["m_bg"] + (1 + AFR_STOICH) * conv, "m_conv": v["m_conv"] + conv,
                 "p_s": v["p"], "V_s": v["V"], "T_s": T_u}
 
@@ -479,22 +521,10 @@ class Cylinder(Component):
         if v["ign"] < 0.5:
             return {}
         med = medium(self.param["medium"])
-        z = self._zones(v)
+        z = zones.zones(v)
         U = z["m_u"] * float(med.u(v["T_u"], z["Xu"])) + z["M_b"] * float(
             med.u(v["T_b"], z["Xb"]))
         Xt = np.array([v["m_f"], v["m_bg"]]) / z["m"]
-        T = _solve_T(lambda t: z["m"] * float(med.u(t, Xt)) - U,
-                     lambda t: z["m"] * float(med.cv(t, Xt)), v["T_b"])
-        p_new = z["m"] * float(med.R(Xt)) * T / v["V"]
-        return {"M_e": 0.0, "M_b": 0.0, "MXb": np.zeros(2), "T_u": T, "T_b": T,
-                "p": p_new, "ign": 0.0}
-
-
-def _solve_T(f: Any, df: Any, T0: float) -> float:
-    T = T0
-    for _ in range(50):
-        step = f(T) / df(T)
-        T -= step
-        if abs(step) < 1e-13 * T:
-            break
-    return T
+        T = zones.solve_T(lambda t: z["m"] * float(med.u(t, Xt)) - U,
+                          lambda t: z["m"] * float(med.cv(t, Xt)), v["T_b"])
+        return {"M_e": 0.0, "M_b": 0.0, "MXb": np.zeros(2), "T_u": T, "T_b": T, "ign": 0.0}

@@ -120,25 +120,74 @@ def species_h(name: str, T: Any) -> Any:
     return h * _k(T, RU, "J/mol")
 
 
+def _lump_coefficients(lump: str) -> tuple[list[float], list[float]]:
+    """NASA-7 coefficients of a lump per unit mass [J/(kg K) ...]: the mass-weighted sums
+    of its species' coefficients times R_u / M (exact: a lump is a fixed mixture)."""
+    lo, hi = [0.0] * 6, [0.0] * 6
+    for sp, y in LUMP_Y[lump].items():
+        _tm, a_lo, a_hi = NASA7[sp]
+        f = y * RU / MOLAR_MASS[sp]
+        for j in range(6):
+            lo[j] += f * a_lo[j]
+            hi[j] += f * a_hi[j]
+    return lo, hi
+
+
+#: per-kg coefficients of the lumps (air, fuel, burned), low and high range (T_MID)
+LUMP_COEFFS = {k: _lump_coefficients(k) for k in ("air", "fuel", "burned")}
+T_MID = 1000.0
+
+
+def _cp_poly(b: Any, tau: Any) -> Any:
+    return b[0] + tau * (b[1] + tau * (b[2] + tau * (b[3] + tau * b[4])))
+
+
+def _h_poly(b: Any, tau: Any) -> Any:
+    return tau * (b[0] + tau * (b[1] / 2 + tau * (b[2] / 3 + tau * (b[3] / 4 + tau * b[4] / 5)))
+                  ) + b[5]
+
+
 class EngineGas(Medium):
-    """Air, iso-octane vapour and stoichiometric burned gas with NASA-7 properties."""
+    """Air, iso-octane vapour and stoichiometric burned gas with NASA-7 properties.
+
+    The properties of a mixture are evaluated as one NASA-7 polynomial whose coefficients
+    are the mass-fraction mix of the lumps' (exact, since the polynomials are linear in
+    their coefficients): one Horner evaluation per range instead of one per species."""
 
     name = "engine_gas"
     R_lumps = tuple(RU / LUMP_M[k] for k in ("air", "fuel", "burned"))
 
-    def _lump(self, f: Any, lump: str, T: Any, unit: str) -> Any:
-        """Mass-weighted sum over the species of a lump of f(species, T) / molar mass."""
-        total = _k(T, 0.0, unit)
-        for s, y in LUMP_Y[lump].items():
-            total = total + y * f(s, T) / _k(T, MOLAR_MASS[s], "kg/mol")
-        return total
+    def _lump_poly(self, poly: Any, lump: str, T: Any, unit: str) -> Any:
+        lo, hi = LUMP_COEFFS[lump]
+        tau = T / _k(T, 1.0, "K")
+        return fn.if_else(tau < T_MID, poly(lo, tau), poly(hi, tau)) * _k(T, 1.0, unit)
 
     def h_lumps(self, T: Any) -> tuple[Any, Any, Any]:
-        return tuple(self._lump(species_h, k, T, "J/kg") for k in ("air", "fuel", "burned"))
+        return tuple(self._lump_poly(_h_poly, k, T, "J/kg") for k in ("air", "fuel",
+                                                                        "burned"))
 
     def cp_lumps(self, T: Any) -> tuple[Any, Any, Any]:
-        return tuple(self._lump(species_cp, k, T, "J/(kg*K)")
-                     for k in ("air", "fuel", "burned"))
+        return tuple(self._lump_poly(_cp_poly, k, T, "J/(kg*K)") for k in ("air", "fuel",
+                                                                             "burned"))
+
+    def _mix_poly(self, poly: Any, T: Any, Xi: Any, unit: str) -> Any:
+        tau = T / _k(T, 1.0, "K")
+        xf, xb = Xi[0], Xi[1]
+        out = []
+        for r in (0, 1):
+            a, f, b = (LUMP_COEFFS[k][r] for k in ("air", "fuel", "burned"))
+            c = [a[j] + xf * (f[j] - a[j]) + xb * (b[j] - a[j]) for j in range(6)]
+            out.append(poly(c, tau))
+        return fn.if_else(tau < T_MID, out[0], out[1]) * _k(T, 1.0, unit)
+
+    def h(self, T: Any, Xi: Any) -> Any:
+        return self._mix_poly(_h_poly, T, Xi, "J/kg")
+
+    def cp(self, T: Any, Xi: Any) -> Any:
+        return self._mix_poly(_cp_poly, T, Xi, "J/(kg*K)")
+
+    def u(self, T: Any, Xi: Any) -> Any:
+        return self.h(T, Xi) - self.R(Xi, T) * T
 
 
 ENGINE_GAS = EngineGas()

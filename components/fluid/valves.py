@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from ..base import Component, FluidPort, Parameter, Port, Variable, eq, inStream
-from .flow import two_way
+from .flow import DP_SMALL, two_way
 from .media import MEDIA_NAMES, medium
 
 
@@ -22,8 +22,8 @@ class PartialRestriction(Component):
     abstract = True
     medium = Parameter(kind="str", default="engine_gas", choices=MEDIA_NAMES,
                        description="gas medium")
-    dp_small = Parameter("Pa", 1.0, "pressure difference below which the flow law is "
-                         "regularised", min=0.0, min_inclusive=False)
+    dp_small = Parameter("Pa", DP_SMALL, "pressure difference below which the flow law is "
+                         "regularised (linear in dp)", min=0.0, min_inclusive=False)
     m_flow = Variable("kg/s", description="mass flow from port_a to port_b", nominal=0.01)
     port_a = Port(FluidPort)
     port_b = Port(FluidPort)
@@ -58,7 +58,7 @@ class Orifice(PartialRestriction):
     Parameters:
         A [m^2] (> 0): geometric area
         Cd [1] = 0.61: discharge coefficient (sharp-edged orifice, ISO 5167 order)
-        medium = "engine_gas", dp_small [Pa] = 1
+        medium = "engine_gas", dp_small [Pa] = 100 (`flow.py`)
     """
 
     A = Parameter("m^2", description="geometric flow area", min=0.0, min_inclusive=False)

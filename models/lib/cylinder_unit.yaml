@@ -16,6 +16,7 @@ parameters:
   C_TLS: 1
   T_wall: 450 K
   medium: engine_gas
+  combustion: {default: true, description: "false: a cylinder that never fires in this run (deactivated; one zone, no flame maths)"}
   p_start: 0.5 bar
   T_start: 330 K
   ivo: {default: 350 deg, description: intake opening, local (0 = firing TDC)}
@@ -41,7 +42,7 @@ components:
     type: Cylinder
     params: {B: $bore, S: $stroke, l_rod: $rod, CR: $cr, theta_tdc: $theta_tdc,
              C_DE: $C_DE, C_FKG: $C_FKG, C_TFS: $C_TFS, C_TLS: $C_TLS, T_wall: $T_wall,
-             medium: $medium, p_start: $p_start, T_start: $T_start,
+             medium: $medium, p_start: $p_start, T_start: $T_start, combustion: $combustion,
              theta_EVO: $evo, theta_IVC: $ivo + $iv_duration}
   runner_entry: {type: Orifice, params: {A: 8 cm^2, Cd: 0.9, medium: $medium}}
   runner:
