@@ -1,9 +1,9 @@
-"""Simulation results: signals by name, on a time grid and on a crank-angle grid, and the
-run folder (timeseries.csv, timeseries.mat, summary.json, plots)."""
+"""Simulation results: signals by name, on a time grid and on a crank-angle grid; views
+as xarray and pandas; the files of a run folder (results.nc, and on request
+timeseries.csv and the dsres timeseries.mat)."""
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import re
@@ -80,49 +80,79 @@ class Result:
         return Result(t, sig, dict(self.units), ang, dict(self.descriptions),
                       dict(self.summary), self.failed)
 
-    # -- writing --------------------------------------------------------------------
-    def write_csv(self, path: Path, names: list[str] | None = None) -> None:
-        names = names or self.names()
-        cols = [("time", "s", self.time)]
-        if self.angle is not None:
-            cols.append(("crank angle", "deg", np.degrees(self.angle)))
-        cols += [(n, self.unit(n), self.signals[n]) for n in names]
-        with open(path, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow([f"{n} [{U.pretty(u)}]" for n, u, _ in cols])
-            data = np.column_stack([c[2] for c in cols])
-            for row in data:
-                w.writerow([f"{v:.10g}" for v in row])
+    def __post_init__(self) -> None:
+        # units as engineers write them (N*m, kg*m^2), the same in the store and files
+        self.units = {n: U.pretty(u) for n, u in self.units.items()}
 
-    def write_mat(self, path: Path, names: list[str] | None = None) -> None:
-        from scipy.io import savemat
-        names = names or self.names()
-        d: dict[str, Any] = {"time": self.time}
-        units = {"time": "s"}
+    # -- other views ----------------------------------------------------------------
+    def to_xarray(self) -> Any:
+        """An xarray Dataset: a variable per signal with `units` and `long_name`; for
+        engine runs the dimensions (cycle, crank_angle), else (time). The layout of the
+        run's results.nc (`cdasys.solver.store`)."""
+        from .store import to_xarray
+        return to_xarray(self)
+
+    def to_pandas(self, names: list[str] | None = None) -> Any:
+        """A pandas DataFrame, a row per sample, a column per signal (SI values), indexed
+        by time [s]; `crank angle [deg]` first when there is one. Units in `df.attrs`."""
+        import pandas as pd
+        names = list(names or self.names())
+        cols: dict[str, np.ndarray] = {}
+        units: dict[str, str] = {}
         if self.angle is not None:
-            d["crank_angle_deg"] = np.degrees(self.angle)
-            units["crank_angle_deg"] = "deg"
+            cols["crank angle"] = np.degrees(self.angle)
+            units["crank angle"] = "deg"
         for n in names:
-            key = mat_name(n)
-            d[key] = self.signals[n]
-            units[key] = self.unit(n)
-        d["units"] = {k: v for k, v in units.items()}
-        d["names"] = np.array([[n] for n in ["time"] + names], dtype=object)
-        savemat(path, d, long_field_names=True, do_compression=True)
+            cols[n] = self.signals[n]
+            units[n] = self.unit(n)
+        df = pd.DataFrame(cols, index=pd.Index(self.time, name="time"))
+        df.attrs["units"] = {"time": "s", **units}
+        return df
+
+    # -- writing --------------------------------------------------------------------
+    def write_store(self, path: Path) -> Path:
+        """The run's results store (netCDF4/HDF5, compressed, lossless)."""
+        from .store import write_store
+        return write_store(self, path)
+
+    def write_csv(self, path: Path, names: list[str] | None = None) -> Path:
+        """CSV, a column per signal with its unit in the header ("J1.w [rad/s]"), values
+        written by pandas at full precision (shortest round-trip form)."""
+        from .store import atomic_path
+        df = self.to_pandas(names)
+        u = df.attrs["units"]
+        df.columns = [f"{c} [{u[c]}]" for c in df.columns]
+        df.index.name = "time [s]"
+        with atomic_path(Path(path)) as tmp:
+            df.to_csv(tmp)
+        return Path(path)
+
+    def write_mat(self, path: Path, names: list[str] | None = None) -> Path:
+        """The .mat of Modelica tools (dsres, MATLAB v4): DyMat and the tools' readers
+        open it (`cdasys.solver.matfile`)."""
+        from .matfile import write_dsres
+        return write_dsres(self, path, names)
 
     def write_summary(self, path: Path) -> None:
-        doc = dict(self.summary)
+        from .store import atomic_path
+        doc = {k: v for k, v in self.summary.items() if k != "report_text"}
         if self.failed:
-            doc["failed"] = self.failed
-        with open(path, "w") as fh:
-            json.dump(_jsonable(doc), fh, indent=2)
-            fh.write("\n")
+            doc.setdefault("reason", self.failed)
+        with atomic_path(Path(path)) as tmp:
+            with open(tmp, "w") as fh:
+                json.dump(_jsonable(doc), fh, indent=2)
+                fh.write("\n")
 
-    def save(self, folder: str | Path, names: list[str] | None = None) -> Path:
+    def save(self, folder: str | Path, names: list[str] | None = None, csv: bool = False,
+             mat: bool = False) -> Path:
+        """results.nc and summary.json into `folder` (and the CSV, .mat if asked)."""
         out = Path(folder)
         out.mkdir(parents=True, exist_ok=True)
-        self.write_csv(out / "timeseries.csv", names)
-        self.write_mat(out / "timeseries.mat", names)
+        self.write_store(out / "results.nc")
+        if csv:
+            self.write_csv(out / "timeseries.csv", names)
+        if mat:
+            self.write_mat(out / "timeseries.mat", names)
         self.write_summary(out / "summary.json")
         return out
 
