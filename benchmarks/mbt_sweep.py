@@ -33,7 +33,7 @@ def point(args: tuple[str, str, float, int]) -> tuple[float, float, float, float
     r = cdasys.load(model, ov).simulate(progress=False)
     e = r.summary["engine"]
     firing = [c for c in r.summary["cylinders"].values()
-              if c["fuel per cycle"]["value"] > 0]
+              if c["fuel_per_cycle"]["value"] > 0]
     mean = lambda k: float(np.mean([c[k]["value"] for c in firing]))  # noqa: E731
     return (spark, e["BMEP"]["value"], mean("IMEP_net"), mean("MFB50"), mean("PcylMax"))
 

@@ -1,21 +1,24 @@
 """The `cdasys` command.
 
-    cdasys run FILE [--out DIR] [--set NAME=VALUE ...] [--compiled]
+    cdasys [--version] [-v|-q] COMMAND ...
+    cdasys run FILE [--out DIR [--force]] [--set NAME=VALUE ...] [--csv [SIGNALS]] [--mat]
     cdasys check FILE [--set ...] [--verbose]
     cdasys components [NAME]
-    cdasys graph FILE [--out FILE.png]
+    cdasys graph FILE [--out FILE.png]          (default: runs/<name>_graph.png)
     cdasys sweep FILE [--out DIR] [--jobs N] [--scheduler ADDRESS] [--set ...]
     cdasys analyze TRACE.csv [--geometry FILE]
     cdasys synth SPEC [--out DIR] [--jobs N] [--scheduler ADDRESS]
     cdasys calibrate DATA [--method lsq|grid|both] [--out DIR] [--jobs N] [--scheduler ...]
 
 Bad input gives one line (file:line: what is wrong (how to fix it)) and exit code 2; a
-failed simulation gives exit code 1 after writing what was computed.
+failed simulation gives exit code 1 after writing what was computed, an interrupted one
+(Ctrl-C) exit code 130, also after writing what was computed.
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 import time
 from pathlib import Path
@@ -35,6 +38,9 @@ EPILOG = """examples:
 
 Values carry units, as in netlists: --set cyl1.bore="72 mm". Run folders are never
 overwritten. Netlist format: docs/netlist.md."""
+
+
+log = logging.getLogger("cdasys")
 
 
 class CliError(Exception):
@@ -64,59 +70,98 @@ def _load(args: argparse.Namespace) -> Any:
     return load(args.file, _parse_sets(getattr(args, "set", None) or []))
 
 
+def _run_folder(args: argparse.Namespace) -> Path:
+    """The run folder, reserved before any simulation: --out (refused when not empty,
+    unless --force; checked for writing) or a new runs/<name>[-k]."""
+    from cdasys.systems.run import reserve_run_dir, use_run_dir
+    if args.out:
+        return use_run_dir(Path(args.out), force=args.force)
+    return reserve_run_dir(Path("runs") / Path(args.file).stem)
+
+
+def _command() -> list[str]:
+    return ["cdasys", *sys.argv[1:]]
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    from cdasys.systems.run import new_run_dir, run_model
+    from cdasys.systems.run import run_model
+    log.info("pipeline: loading %s", args.file)
     model = _load(args)
     if model.doc.get("study") and not args.single:
         return _run_study(args, model)
     settings: dict[str, Any] = {}
     if args.compiled:
         settings["compiled"] = True
-    if args.no_progress:
+    if args.no_progress or args.quiet:
         settings["progress"] = False
-    out = Path(args.out) if args.out else new_run_dir(Path("runs") / Path(args.file).stem)
+    out = _run_folder(args)
     print(f"cdasys: {args.file} -> {out}/")
     t0 = time.perf_counter()
-    res = run_model(model, out, **settings)
-    wall = time.perf_counter() - t0
-    s = res.summary
+    try:
+        res = run_model(model, out, csv=args.csv, mat=args.mat, command=_command(),
+                        **settings)
+    except Exception as exc:
+        _remove_if_empty(out)
+        if getattr(exc, "result", None) is not None:
+            _print_run(exc.result.summary, out, time.perf_counter() - t0)
+        raise
+    _print_run(res.summary, out, time.perf_counter() - t0)
+    return 0
+
+
+def _remove_if_empty(out: Path) -> None:
+    try:
+        out.rmdir()      # only when nothing was written
+    except OSError:
+        pass
+
+
+def _print_run(s: dict[str, Any], out: Path, wall: float) -> None:
     c = s.get("counts", {})
-    rtf = s.get("real-time factor", {}).get("value")
+    rtf = s.get("real_time_factor", {}).get("value")
     print(f"  {c.get('components')} components, {c.get('equations')} equations, "
           f"{c.get('states')} states, {c.get('algebraics')} algebraics; solver {s.get('solver')}")
     if rtf:
         tim = s.get("timings", {})
-        setup = sum(v["value"] for k, v in tim.items() if k != "simulation")
-        print(f"  simulated {s['simulated time']['value']:.4g} s in "
+        setup = sum(v["value"] for k, v in tim.items() if k not in ("simulation",
+                                                                    "writing"))
+        print(f"  simulated {s['simulated_time']['value']:.4g} s in "
               f"{tim.get('simulation', {}).get('value', wall):.3g} s (real-time factor "
               f"{rtf:.3g}); build and compile {setup:.3g} s")
-    if s.get("stopped by"):
-        print(f"  stopped by {s['stopped by']}")
+    ov = s.get("provenance", {}).get("overrides")
+    if ov:
+        print("  overrides: " + ", ".join(f"{k}={v}" for k, v in ov.items()))
+    if s.get("stopped_by"):
+        print(f"  stopped by {s['stopped_by']}")
     report = s.get("report_text")
     if report:
         print(report)
-    print(f"  wrote {out}/timeseries.csv, timeseries.mat, summary.json"
-          + (f", {len(s.get('plots', []))} plots" if s.get("plots") else ""))
-    return 0
+    if s.get("status", "completed") != "completed":
+        print(f"  status: {s['status']}")
+    files = s.get("files") or []
+    if files:
+        print(f"  wrote {out}/: {', '.join(files)}")
 
 
 def _run_study(args: argparse.Namespace, model: Any) -> int:
-    from cdasys.systems.run import new_run_dir
     from cdasys.systems.study import run_mhsg_study
-    out = Path(args.out) if args.out else new_run_dir(Path("runs") / Path(args.file).stem)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _run_folder(args)
     spec = model.doc["study"]
     methods = list(spec.get("methods", ["none", "paper", "limit_aware"]))
     print(f"cdasys: {args.file} -> {out}/ (MHSG study: {', '.join(methods)})")
     settings: dict[str, Any] = {}
-    if args.no_progress:
+    if args.no_progress or args.quiet:
         settings["progress"] = False
     t0 = time.perf_counter()
     s = run_mhsg_study(args.file, out, _parse_sets(getattr(args, "set", None) or []),
-                       **settings)
-    op = s.get("operating point", {})
-    print("  operating point: " + ", ".join(f"{k} {v['value']:.4g} {v['unit']}"
-                                            for k, v in op.items()))
+                       command=_command(), csv=args.csv, mat=args.mat, **settings)
+    op = s.get("operating_point", {})
+    print("  operating point: " + ", ".join(
+        f"{k.replace('_', ' ')} {v['value']:.4g} {v['unit']}" if isinstance(v, dict)
+        else f"{k.replace('_', ' ')} {', '.join(v) or 'none'}" for k, v in op.items()))
+    ov = s.get("provenance", {}).get("overrides")
+    if ov:
+        print("  overrides: " + ", ".join(f"{k}={v}" for k, v in ov.items()))
     print(s["report_text"])
     unconv = [m for m, e in (s.get("engine") or {}).items()
               if isinstance(e, dict) and e.get("converged") is False]
@@ -220,6 +265,8 @@ def cmd_components(args: argparse.Namespace) -> int:
     from cdasys.components import units as U
     from cdasys.components.base import Port, SampledBlock
     reg = load_all()
+    if args.library:
+        reg = _library_components(args.library)
     if args.name:
         if args.name not in reg:
             from cdasys.systems.netlist import did_you_mean
@@ -259,10 +306,35 @@ def cmd_components(args: argparse.Namespace) -> int:
     return 0
 
 
+def _library_components(paths: list[str]) -> dict[str, Any]:
+    """The component types defined in the given Python files (a netlist's `library:`),
+    or in the libraries of the given netlists."""
+    import re
+
+    from cdasys.components import load_all
+    from cdasys.systems.build import load_library
+    files: list[Path] = []
+    for p in map(Path, paths):
+        if p.suffix in (".yaml", ".yml"):
+            from cdasys.systems.netlist import Overrides, expand, load_document
+            files += [Path(lib) for lib, _ in expand(load_document(p), Overrides({})).libraries]
+        else:
+            files.append(p)
+    mods = set()
+    for f in files:
+        load_library(f, str(f))
+        mods.add("cdasys_user_" + re.sub(r"\W", "_", str(f.resolve())))
+    return {n: c for n, c in load_all().items() if c.__module__ in mods}
+
+
 def cmd_graph(args: argparse.Namespace) -> int:
     from cdasys.systems.graphplot import draw_graph
     model = _load(args)
-    out = Path(args.out) if args.out else Path(Path(args.file).stem + "_graph.png")
+    name = Path(args.file).stem + "_graph.png"
+    out = Path(args.out) if args.out else Path("runs") / name
+    if out.is_dir():
+        out = out / name
+    out.parent.mkdir(parents=True, exist_ok=True)
     draw_graph(model, out)
     print(f"wrote {out} ({model.graph.number_of_nodes()} components, "
           f"{model.graph.number_of_edges()} connections)")
@@ -359,10 +431,17 @@ def make_parser() -> argparse.ArgumentParser:
         description="Acausal, unit-checked models of cylinder-deactivation engines with a "
                     "48V mild-hybrid starter-generator: netlists in YAML, compiled to CasADi.",
         epilog=EPILOG)
+    from cdasys.systems.provenance import version_text
+    p.add_argument("--version", action="version", version=version_text())
+    p.add_argument("-v", "--verbose", action="count", default=0, dest="log_verbose",
+                   help="more messages (-vv: debug, with the solver's own)")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="only results and errors: no phase messages, no progress")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     r = sub.add_parser("run", help="simulate a netlist and write a run folder",
-                       description="Simulate FILE and write timeseries.csv, timeseries.mat, "
-                       "summary.json and plots into a new run folder.")
+                       description="Simulate FILE and write results.nc (every signal, "
+                       "netCDF4), summary.json and plots into a new run folder; "
+                       "timeseries.csv and the dsres timeseries.mat on request.")
     r.add_argument("file", help="netlist (YAML)")
     r.add_argument("--out", help="run folder (default: runs/<name>, never overwritten)")
     r.add_argument("--set", action="append", metavar="NAME=VALUE",
@@ -372,6 +451,14 @@ def make_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--single", action="store_true",
                    help="run the netlist once, without the study it describes")
+    r.add_argument("--csv", nargs="?", const="*", metavar="SIGNALS",
+                   help="also write timeseries.csv: every signal, or the comma-separated "
+                        "names and patterns given (e.g. 'cyl*.cyl.p,brake.tau')")
+    r.add_argument("--mat", action="store_true",
+                   help="also write timeseries.mat (the dsres .mat of Modelica tools)")
+    r.add_argument("--force", action="store_true",
+                   help="write into a non-empty --out folder (the files of the earlier "
+                        "run there are removed)")
     r.set_defaults(fn=cmd_run)
     c = sub.add_parser("check", help="validate a netlist and print its size, no simulation")
     c.add_argument("file")
@@ -380,10 +467,13 @@ def make_parser() -> argparse.ArgumentParser:
     c.set_defaults(fn=cmd_check)
     k = sub.add_parser("components", help="list component types with ports and parameters")
     k.add_argument("name", nargs="?", help="one type, with its documentation")
+    k.add_argument("--library", action="append", metavar="FILE",
+                   help="list the components of a library file (Python), or of the "
+                        "library: files of a netlist")
     k.set_defaults(fn=cmd_components)
     g = sub.add_parser("graph", help="draw the netlist graph (PNG)")
     g.add_argument("file")
-    g.add_argument("--out", help="PNG file (default: <name>_graph.png)")
+    g.add_argument("--out", help="PNG file or folder (default: runs/<name>_graph.png)")
     g.add_argument("--set", action="append", metavar="NAME=VALUE")
     g.set_defaults(fn=cmd_graph)
     w = sub.add_parser(
@@ -451,13 +541,35 @@ def make_parser() -> argparse.ArgumentParser:
     return p
 
 
+def setup_logging(verbose: int, quiet: bool) -> None:
+    """Messages of the phases (pipeline, C compile, integration, writing) on stderr:
+    INFO by default, WARNING with -q, DEBUG with -vv (with the solver's messages)."""
+    level = logging.WARNING if quiet else (logging.DEBUG if verbose >= 2 else logging.INFO)
+    logger = logging.getLogger("cdasys")
+    logger.setLevel(level)
+    if not any(getattr(h, "_cdasys", False) for h in logger.handlers):
+        h = logging.StreamHandler(sys.stderr)
+        h.setFormatter(logging.Formatter("cdasys: %(message)s"))
+        h._cdasys = True  # type: ignore[attr-defined]
+        logger.addHandler(h)
+        logger.propagate = False
+    for stream in (sys.stdout, sys.stderr):
+        try:  # lines appear as they are written, also in a pipe or a file
+            stream.reconfigure(line_buffering=True)  # type: ignore[union-attr]
+        except (AttributeError, ValueError):
+            pass
+
+
 def main(argv: list[str] | None = None) -> int:
     from cdasys.components.base import ComponentError
     from cdasys.solver.flatten import CompileError
-    from cdasys.solver.simulate import SimulationError
+    from cdasys.solver.simulate import SimulationError, SimulationInterrupted
     from cdasys.systems.yamlio import NetlistError
     parser = make_parser()
     args = parser.parse_args(argv)
+    args.verbose_level = max(getattr(args, "log_verbose", 0),
+                             1 if getattr(args, "verbose", False) is True else 0)
+    setup_logging(getattr(args, "log_verbose", 0), getattr(args, "quiet", False))
     if not getattr(args, "fn", None):
         parser.print_help()
         return 2
@@ -466,6 +578,11 @@ def main(argv: list[str] | None = None) -> int:
     except (NetlistError, CompileError, ComponentError, CliError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except SimulationInterrupted as exc:
+        out = getattr(exc, "out", None)
+        tail = f"; the results up to then are in {out}/" if out else ""
+        print(f"interrupted: {exc}{tail}", file=sys.stderr)
+        return 130
     except SimulationError as exc:
         out = getattr(exc, "out", None)
         tail = f"; results up to the failure are in {out}/" if out else ""

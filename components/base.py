@@ -628,6 +628,13 @@ class SampledBlock(Component):
         """Ask the simulator to end the run after this sample (e.g. a steady state)."""
         self.stop_request = reason
 
+    def convergence(self) -> dict[str, Any] | None:
+        """How far a block that ends the run at a steady state is from it, for the
+        progress display: {"residual": r (the criterion holds at r <= 1), "steady":
+        cycles in a row it held, "needed": cycles it must hold, "cycle": n}; None
+        (the default) for blocks that do not end the run."""
+        return None
+
     def initial_outputs(self) -> dict[str, Any]:
         """Output values before the first sample (SI); default: zeros."""
         return {}

@@ -317,9 +317,15 @@ def segment_functions(dae: DAE, out_names: list[str], domain: str = "time",
     outs = ca.substitute([outs], subs_in, [xn_out * xnom, zz, p, d, tt])[0]
     out = ca.Function("cdasys_out", [xn_out, zn, ca.vertcat(p, xnom, znom), d, tt], [outs],
                       {"cse": True})
-    key = hashlib.sha256((f.serialize() + out.serialize() + ca.__version__ + domain
-                          ).encode()).hexdigest()[:24]
+    # the key of the DAE function alone: the output selection has its own library
+    # (compile_functions), so choosing other outputs never recompiles the DAE
+    key = function_key(f, domain)
     return f, out, key
+
+
+def function_key(f: ca.Function, salt: str = "") -> str:
+    """The cache key of a function: a hash of its serialized form and CasADi's version."""
+    return hashlib.sha256((f.serialize() + ca.__version__ + salt).encode()).hexdigest()[:24]
 
 
 def split_quadratures(dae: DAE, crank: str | None = None) -> tuple[list[int], list[int]]:
@@ -369,32 +375,45 @@ def state_jacobian(f: ca.Function) -> ca.Function:
 
 def compile_functions(f: ca.Function, out: ca.Function, key: str,
                       flags: tuple[str, ...] = ("-O1",)) -> tuple[ca.Function, ca.Function, bool]:
-    """Generate C code for the DAE function (with its state Jacobian) and the output
-    function, compile it with the system C compiler and load it. The library is cached
-    under the model's hash: a second run loads it in milliseconds. Returns (f, out,
-    was_cached)."""
+    """Generate C code for the DAE function (with its state Jacobian) and, in a library
+    of its own, for the output function; compile them with the system C compiler and
+    load them. Each library is cached under its own hash: a second run loads it in
+    milliseconds, and a new output selection compiles only its (small) output library.
+    Returns (f, out, was_cached) where was_cached is of the DAE library."""
+    import logging
+    log = logging.getLogger("cdasys")
     lib = cache_dir() / f"{key}.so"
     cached = lib.exists()
     if not cached:
-        with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
-            cwd = os.getcwd()
-            os.chdir(tmp)
-            try:
-                cg = ca.CodeGenerator("model.c", {"with_header": False})
-                cg.add(f)
-                cg.add(state_jacobian(f))
-                cg.add(out)
-                cg.generate()
-                cc = os.environ.get("CC", "gcc")
-                tmp_lib = Path(tmp) / "model.so"
-                subprocess.run([cc, *flags, "-shared", "-fPIC", "model.c", "-o", str(tmp_lib),
-                                "-lm"], check=True, capture_output=True)
-                os.replace(tmp_lib, lib)
-            except (OSError, subprocess.CalledProcessError) as exc:
-                raise CompileError(f"the C compiler failed: {exc}",
-                                   hint="install gcc, or run without --compiled") from exc
-            finally:
-                os.chdir(cwd)
+        log.info("C compile: the model's right-hand side and Jacobian (once; cached "
+                 "under %s)", cache_dir())
+        _compile_library([f, state_jacobian(f)], lib, flags)
+    out_lib = cache_dir() / f"out-{function_key(out, key)}.so"
+    if not out_lib.exists():
+        log.info("C compile: the output function (%d signals)", out.sparsity_out(0).numel())
+        _compile_library([out], out_lib, flags)
     fe = ca.external(f.name(), str(lib))
-    oe = ca.external(out.name(), str(lib))
+    oe = ca.external(out.name(), str(out_lib))
     return fe, oe, cached
+
+
+def _compile_library(funcs: list[ca.Function], lib: Path, flags: tuple[str, ...]) -> None:
+    """Generate one C file of `funcs`, compile it to `lib` (renamed into place)."""
+    with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
+        cwd = os.getcwd()
+        os.chdir(tmp)
+        try:
+            cg = ca.CodeGenerator("model.c", {"with_header": False})
+            for fn in funcs:
+                cg.add(fn)
+            cg.generate()
+            cc = os.environ.get("CC", "gcc")
+            tmp_lib = Path(tmp) / "model.so"
+            subprocess.run([cc, *flags, "-shared", "-fPIC", "model.c", "-o", str(tmp_lib),
+                            "-lm"], check=True, capture_output=True)
+            os.replace(tmp_lib, lib)
+        except (OSError, subprocess.CalledProcessError) as exc:
+            raise CompileError(f"the C compiler failed: {exc}",
+                               hint="install gcc, or run without --compiled") from exc
+        finally:
+            os.chdir(cwd)

@@ -12,50 +12,71 @@ from cdasys.components import units as U
 from .results import Result
 
 
-def _mpl():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+def new_figure(figsize: tuple[float, float] = (8, 4.5), nrows: int = 1, ncols: int = 1,
+               **kw: Any) -> tuple[Any, Any]:
+    """A matplotlib Figure and its axes, outside pyplot: no backend is selected or
+    changed (the user's, in a notebook, stays), no figure is left open."""
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=figsize, dpi=110)
+    return fig, fig.subplots(nrows, ncols, **kw)
+
+
+def save(fig: Any, path: Path) -> Path:
+    """Lay out and write a figure (PNG) through a temporary name renamed at the end."""
+    from .store import atomic_path
+    fig.tight_layout()
+    with atomic_path(Path(path)) as tmp:
+        fig.savefig(tmp, format=Path(path).suffix.lstrip(".") or "png")
+    return Path(path)
+
+
+def label(name: str) -> str:
+    """A readable label of a signal name: cyl1.cyl.p -> cyl1 p (the subsystem's own
+    component `cyl`, `unit`, ... is dropped when the name repeats it)."""
+    parts = name.split(".")
+    if len(parts) >= 3 and parts[1] in ("cyl", "unit", "inner"):
+        parts = [parts[0]] + parts[2:]
+    return " ".join([".".join(parts[:-1]), parts[-1]]) if len(parts) > 1 else name
 
 
 def plot_signals(res: Result, spec: dict[str, Any], path: Path) -> Path:
     """One figure: spec = {title, x: time|angle, y: [names], unit: {name: unit} or one unit,
     xlim: [lo, hi] (in s or deg)}."""
-    plt = _mpl()
     names = spec.get("y") or []
     if isinstance(names, str):
         names = [names]
     xkind = spec.get("x", "time")
     if xkind == "angle" and res.angle is None:
         xkind = "time"
-    x = np.degrees(res.angle) if xkind == "angle" else res.time
-    xlabel = "crank angle [deg]" if xkind == "angle" else "time [s]"
-    fig, ax = plt.subplots(figsize=(8, 4.5), dpi=110)
+    if xkind == "angle":
+        x = (res.angle - res.angle[0]) / (4 * np.pi)  # type: ignore[operator]
+        xlabel = "engine cycles since the start"
+    else:
+        x, xlabel = res.time, "time [s]"
+    fig, ax = new_figure()
     units_seen = []
-    for n in names:
-        if n not in res:
-            continue
+    styles = ["-", "--", "-.", ":"]
+    for i, n in enumerate(n for n in names if n in res):
         u = spec.get("unit")
         u = u.get(n) if isinstance(u, dict) else u
         unit = u or res.unit(n)
         y = res.get(n, unit) if u else res[n]
-        ax.plot(x, y, label=f"{n} [{U.pretty(unit)}]", lw=1.2)
+        # drawn in order with line styles and a falling width: a trace equal to
+        # another stays visible over it
+        ax.plot(x, y, label=f"{label(n)} [{U.pretty(unit)}]", ls=styles[i % 4],
+                lw=max(0.7, 1.6 - 0.25 * i))
         units_seen.append(U.pretty(unit))
     ax.set_xlabel(xlabel)
-    ylabel = spec.get("ylabel") or (units_seen[0] if len(set(units_seen)) == 1 and units_seen
-                                    else "value")
-    ax.set_ylabel(ylabel if "[" in ylabel else f"[{ylabel}]")
+    quantity = spec.get("ylabel") or (spec.get("title") or "value").split(",")[0]
+    unit = units_seen[0] if len(set(units_seen)) == 1 and units_seen else ""
+    ax.set_ylabel(quantity if "[" in quantity or not unit else f"{quantity} [{unit}]")
     if spec.get("xlim"):
         ax.set_xlim(*spec["xlim"])
-    ax.set_title(spec.get("title") or ", ".join(names))
+    ax.set_title(spec.get("title") or ", ".join(label(n) for n in names))
     ax.grid(True, alpha=0.3)
     if names:
         ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save(fig, path)
 
 
 def default_plots(res: Result, max_signals: int = 8) -> list[dict[str, Any]]:

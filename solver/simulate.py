@@ -15,8 +15,8 @@ hold) as inputs `d` of the DAE until their next sample.
 from __future__ import annotations
 
 import fnmatch
+import logging
 import math
-import sys
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -29,7 +29,10 @@ from cdasys.components.base import SampledBlock, TableOutput
 
 from .dae import compile_functions, segment_functions
 from .pipeline import Compiled
+from .progress import Progress, quiet_solver, watch_interrupts
 from .results import Result
+
+log = logging.getLogger("cdasys")
 
 
 class SimulationError(RuntimeError):
@@ -38,6 +41,12 @@ class SimulationError(RuntimeError):
     def __init__(self, message: str, result: Result | None = None):
         super().__init__(message)
         self.result = result
+        #: the output points integrated by the bisection up to the failure instant
+        self.partial: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+
+
+class SimulationInterrupted(SimulationError):
+    """The user interrupted the run (Ctrl-C); `result` holds what was computed."""
 
 
 @dataclass
@@ -79,32 +88,6 @@ def select_outputs(names: list[str], patterns: list[str]) -> list[str]:
         hits = [n for n in names if fnmatch.fnmatchcase(n, pat)]
         sel += [h for h in hits if h not in sel]
     return sel
-
-
-class Progress:
-    """A one-line progress bar on stderr, shown once a run has taken a second."""
-
-    def __init__(self, total: float, label: str, enabled: bool = True):
-        self.total, self.label, self.enabled = total, label, enabled and sys.stderr.isatty()
-        self.t0 = _time.perf_counter()
-        self.shown = False
-
-    def update(self, done: float) -> None:
-        if not self.enabled:
-            return
-        el = _time.perf_counter() - self.t0
-        if el < 1.0:
-            return
-        frac = min(1.0, max(0.0, done / self.total)) if self.total > 0 else 1.0
-        n = int(30 * frac)
-        sys.stderr.write(f"\r{self.label} [{'#' * n}{'.' * (30 - n)}] {100 * frac:5.1f}% "
-                         f"{el:6.1f} s")
-        sys.stderr.flush()
-        self.shown = True
-
-    def close(self) -> None:
-        if self.shown:
-            sys.stderr.write("\n")
 
 
 class Simulator:
@@ -201,8 +184,11 @@ class Simulator:
         time of the run (without building and compiling) is kept in `run_time`."""
         t_wall = _time.perf_counter()
         self.split = {"outputs": 0.0, "sampled blocks": 0.0}
+        log.info("integration: %s, %d states, %d outputs", self.plugin, len(self.dae.x),
+                 len(self.out_names))
         try:
-            return self._run(on_segment)
+            with watch_interrupts() as self._interrupts:
+                return self._run(on_segment)
         finally:
             self.run_time = _time.perf_counter() - t_wall
             self.split["integration and events"] = self.run_time - sum(self.split.values())
@@ -257,7 +243,7 @@ class Simulator:
         res_t: list[np.ndarray] = []
         state = {"x": x, "z": z, "d": d}
         last_sample = {bi: 0 for bi in range(len(self.blocks))}
-        prog = Progress(s_end - s0, "simulating", exp.progress)
+        prog = Progress(s_end - s0, "integration", exp.progress, crank)
         for _, blk in self.blocks:
             blk.reset()
 
@@ -314,7 +300,7 @@ class Simulator:
                     self._apply_events(due, vals, state)
                 self._call_blocks(instants.get(round(b, 12), []), b, t_cur, vals,
                                   res_res, res_s, res_t, last_sample, state)
-                prog.update(cur - s0)
+                prog.update(cur - s0, self.blocks)
                 stops = [(n, blk.stop_request) for n, blk in self.blocks if blk.stop_request]
                 if stops:
                     self.stopped_by = f"{stops[0][0]}: {stops[0][1]}"
@@ -323,14 +309,20 @@ class Simulator:
                     on_segment(cur)
         except SimulationError as err:
             prog.close()
+            for s_p, xs_p, zs_p in err.partial:  # integrated by the bisection
+                ts_p = xs_p[-1] if crank else s_p
+                res_res.append(outputs_at(xs_p, zs_p, ts_p, state["d"]))
+                res_s.append(s_p)
+                res_t.append(np.asarray(ts_p).ravel())
             err.result = self._result(res_res, res_s, res_t, failed=str(err))
             raise
         except KeyboardInterrupt:
             prog.close()
-            raise SimulationError(f"interrupted at {self._where(t_cur, cur)}",
-                                  self._result(res_res, res_s, res_t,
-                                               failed="interrupted")) from None
-        prog.close()
+            where = self._where(float(res_t[-1][-1]), float(res_s[-1][-1]))
+            raise SimulationInterrupted(
+                f"interrupted by the user (Ctrl-C); results up to {where}",
+                self._result(res_res, res_s, res_t, failed="interrupted")) from None
+        prog.close(cur - s0)
         #: the state where the run ended, after the events and blocks of that instant
         #: (scaled states x/x_nom with time last in the crank domain, algebraics, held
         #: values, independent variable, time): to continue from, or to differentiate
@@ -436,8 +428,11 @@ class Simulator:
         I = self.integrator(grid)
         pp = np.concatenate([p, state["d"], extra, self.dae.x_nom, self.dae.z_nom])
         try:
-            r = I(x0=self._dyn_part(state["x"]), z0=state["z"], p=pp)
+            with quiet_solver():
+                r = I(x0=self._dyn_part(state["x"]), z0=state["z"], p=pp)
         except RuntimeError as exc:
+            if getattr(self, "_interrupts", None) is not None and self._interrupts.hit:
+                raise KeyboardInterrupt from None   # Ctrl-C, not a solver failure
             raise self._failure(state, p, cur, b, t_cur, exc) from None
         xs = self._full_states(state["x"], r)
         zs = (r["zf"].full().reshape(len(state["z"]), -1) if len(state["z"])
@@ -477,20 +472,34 @@ class Simulator:
         lo, hi = cur, b
         x, z = state["x"].copy(), state["z"].copy()
         t_lo = t_cur
+        kept: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         for _ in range(10):
             mid = 0.5 * (lo + hi)
-            I = self.integrator(np.array([0.0, 1.0]))
+            # the output points in (lo, mid) are integrated too, and kept
+            h = self.step_out
+            k = np.arange(math.floor((lo - self.s0) / h + 1e-9) + 1,
+                          math.ceil((mid - self.s0) / h - 1e-9))
+            pts = self.s0 + h * k
+            pts = pts[(pts > lo + 1e-9 * h) & (pts < mid - 1e-9 * h)]
+            I = self.integrator(np.concatenate([[0.0], (pts - lo) / (mid - lo), [1.0]]))
             extra = [mid - lo, 0.0] if crank else [lo, mid - lo]
             try:
-                r = I(x0=self._dyn_part(x), z0=z, p=np.concatenate([p, state["d"], extra,
-                                                                     dae.x_nom, dae.z_nom]))
-                xm = self._full_states(x, r)[:, -1]
-                if not np.all(np.isfinite(xm)):
+                with quiet_solver():
+                    r = I(x0=self._dyn_part(x), z0=z, p=np.concatenate(
+                        [p, state["d"], extra, dae.x_nom, dae.z_nom]))
+                xs = self._full_states(x, r)
+                if not np.all(np.isfinite(xs)):
                     raise RuntimeError("non-finite")
-                x, z = xm, np.array(r["zf"]).ravel()
-                t_lo = float(xm[-1]) if crank else mid
+                zs = r["zf"].full().reshape(len(z), -1) if len(z) else \
+                    np.zeros((0, xs.shape[1]))
+                if len(pts):
+                    kept.append((pts, xs[:, :-1], zs[:, :-1]))
+                x, z = xs[:, -1], zs[:, -1] if len(z) else z
+                t_lo = float(x[-1]) if crank else mid
                 lo = mid
             except RuntimeError:
+                if getattr(self, "_interrupts", None) is not None and self._interrupts.hit:
+                    raise KeyboardInterrupt from None
                 hi = mid
         where = f"t = {t_lo:.6g} s"
         if crank:
@@ -503,8 +512,10 @@ class Simulator:
         msg = str(exc).strip().splitlines()
         reason = next((m for m in reversed(msg) if "CV_" in m or "IDA_" in m or "error" in
                        m.lower()), msg[-1] if msg else "integrator failure")
-        return SimulationError(f"simulation failed at {where}: {reason.strip()[:200]}"
-                               + (f"; {culprit}" if culprit else ""))
+        err = SimulationError(f"simulation failed at {where}: {reason.strip()[:200]}"
+                              + (f"; {culprit}" if culprit else ""))
+        err.partial = kept
+        return err
 
     def _angle_of(self, x: np.ndarray) -> float | None:
         if self.exp.crank and self.exp.crank in self.dae.x:

@@ -23,9 +23,9 @@ def _group(path: str, depth: int) -> str:
 def draw_graph(model: Any, out: Path, collapse: int | None = None) -> Path:
     """Draw the model's graph. `collapse` = n draws subsystem instances deeper than n
     levels as one node."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+
+    from cdasys.solver.plots import new_figure, save
     g0: nx.MultiGraph = model.graph
     if collapse is None:
         collapse = 1 if g0.number_of_nodes() > 40 else 9
@@ -46,7 +46,7 @@ def draw_graph(model: Any, out: Path, collapse: int | None = None) -> Path:
             else:
                 g.add_edge(ka, kb, signal=sig)
     n = g.number_of_nodes()
-    fig, ax = plt.subplots(figsize=(min(22, 6 + 0.35 * n), min(16, 4 + 0.28 * n)), dpi=100)
+    fig, ax = new_figure((min(22, 6 + 0.35 * n), min(16, 4 + 0.28 * n)))
     try:
         pos = nx.kamada_kawai_layout(g) if n > 1 else {k: (0, 0) for k in g}
     except Exception:
@@ -61,16 +61,14 @@ def draw_graph(model: Any, out: Path, collapse: int | None = None) -> Path:
     nx.draw_networkx_nodes(g, pos, ax=ax, node_color=colors, node_size=sizes, alpha=0.9)
     nx.draw_networkx_labels(g, pos, labels={k: g.nodes[k]["label"] for k in g}, ax=ax,
                             font_size=7)
-    handles = [plt.Line2D([], [], marker="o", ls="", color=c, label=d)
+    handles = [Line2D([], [], marker="o", ls="", color=c, label=d)
                for d, c in _COLORS.items() if any(g.nodes[k]["domain"] == d for k in g)]
-    handles += [plt.Line2D([], [], color="k", lw=1.4, label="physical connection"),
-                plt.Line2D([], [], color="k", lw=0.8, ls="--", alpha=0.4, label="signal")]
+    handles += [Line2D([], [], color="k", lw=1.4, label="physical connection"),
+                Line2D([], [], color="k", lw=0.8, ls="--", alpha=0.4, label="signal")]
     if handles:
         ax.legend(handles=handles, loc="lower left", fontsize=8, title="domain")
     ax.set_title(f"{model.path.name}: {g0.number_of_nodes()} components, "
                  f"{g0.number_of_edges()} connections")
     ax.axis("off")
-    fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
+    save(fig, out)
     return out

@@ -144,8 +144,15 @@ class Model:
     # -- compiling ------------------------------------------------------------------
     def compile(self) -> Compiled:
         if self._compiled is None:
+            import logging
+            import time
+            t0 = time.perf_counter()
             try:
                 self._compiled = compile_model(self.components, self.connections)
+                logging.getLogger("cdasys").info(
+                    "pipeline: %d components -> %d equations, %d states (%.1f s)",
+                    len(self.components), self._compiled.counts().get("equations", 0),
+                    len(self._compiled.dae.x), time.perf_counter() - t0)
             except (CompileError, ComponentError) as exc:
                 raise NetlistError(str(exc), self.where(exc.where) or
                                    getattr(exc, "where", None) or str(self.path)) from None
@@ -203,28 +210,33 @@ class Model:
         comp = self.compile()
         span = float(res.time[-1] - res.time[0]) if len(res.time) > 1 else 0.0
         wall = sim.run_time
-        out = {
+        out: dict[str, Any] = {
             "model": str(self.path),
-            "description": self.description,
+            "netlist_description": self.description,
             "counts": comp.counts(),
             "solver": sim.plugin,
             "compiled": sim.exp.compiled,
+            "domain": sim.exp.domain,
             "timings": {
-                "compile pipeline": {"value": sum(comp.timings.values()), "unit": "s"},
-                "build functions": {"value": sim.build_time, "unit": "s"},
-                "C compile": {"value": sim.compile_time, "unit": "s",
+                "compile_pipeline": {"value": sum(comp.timings.values()), "unit": "s"},
+                "build_functions": {"value": sim.build_time, "unit": "s"},
+                "C_compile": {"value": sim.compile_time, "unit": "s",
                               "cached": sim.cached},
                 "simulation": {"value": wall, "unit": "s",
-                               "of which": {k: round(v, 4) for k, v in
+                               "of_which": {k.replace(" ", "_"): round(v, 4) for k, v in
                                             getattr(sim, "split", {}).items()}},
             },
-            "simulated time": {"value": span, "unit": "s"},
-            "real-time factor": {"value": wall / span if span > 0 else None, "unit": "1",
+            "simulated_time": {"value": span, "unit": "s"},
+            "real_time_factor": {"value": wall / span if span > 0 else None, "unit": "1",
                                  "note": "wall time / simulated time (< 1: faster than "
                                          "real time)"},
         }
+        if self._overrides:
+            out["netlist_description_note"] = (
+                "the netlist's own text, before the overrides (provenance.overrides); "
+                "what ran is in engine.mode and operating_point")
         if getattr(sim, "stopped_by", None):
-            out["stopped by"] = sim.stopped_by
+            out["stopped_by"] = sim.stopped_by
         out.update(self.engine_summary(res))
         return out
 

@@ -34,7 +34,7 @@ def engine_outputs(model: Any) -> list[str]:
     names = []
     for n in cylinders(model):
         names += [f"{n}.{v}" for v in ("p", "m_inj", "m_air_in", "W", "T_u", "T_b", "x_b",
-                                        "tau")]
+                                        "tau", "deac")]
     rep = model.doc.get("report") or {}
     for k in ("brake_torque", "speed", "intake_pressure"):
         v = rep.get(k)
@@ -90,13 +90,13 @@ def engine_report(model: Any, res: Result) -> dict[str, Any]:
         if firing:
             air += d_air         # the air of the firing cylinders (lambda)
         entry = in_units(idx)
-        entry["fuel per cycle"] = {"value": d_fuel * 1e6, "unit": "mg"}
-        entry["air per cycle"] = {"value": d_air * 1e6, "unit": "mg"}
+        entry["fuel_per_cycle"] = {"value": d_fuel * 1e6, "unit": "mg"}
+        entry["air_per_cycle"] = {"value": d_air * 1e6, "unit": "mg"}
         per_cyl[name] = entry
     out["cylinders"] = per_cyl
     rep = model.doc.get("report") or {}
-    eng: dict[str, Any] = {"fuel per cycle": {"value": fuel * 1e6, "unit": "mg"},
-                           "air per cycle": {"value": air * 1e6, "unit": "mg"},
+    eng: dict[str, Any] = {"fuel_per_cycle": {"value": fuel * 1e6, "unit": "mg"},
+                           "air_per_cycle": {"value": air * 1e6, "unit": "mg"},
                            "displacement": {"value": Vd_total * 1e3, "unit": "l"}}
     tb = rep.get("brake_torque")
     sp = rep.get("speed")
@@ -106,47 +106,66 @@ def engine_report(model: Any, res: Result) -> dict[str, Any]:
         eng["speed"] = {"value": w * 60 / (2 * math.pi), "unit": "rpm"}
     if tb and tb in res:
         T = _cycle_mean(res, tb, last)
-        eng["brake torque"] = {"value": T, "unit": "N*m"}
+        eng["brake_torque"] = {"value": T, "unit": "N*m"}
         eng["BMEP"] = {"value": 4 * math.pi * T / Vd_total / 1e5, "unit": "bar"}
         power = T * 4 * math.pi / t_cyc
-        eng["brake power"] = {"value": power / 1e3, "unit": "kW"}
+        eng["brake_power"] = {"value": power / 1e3, "unit": "kW"}
         if power > 0:
             eng["BSFC"] = {"value": fuel / (power * t_cyc) * 3.6e9, "unit": "g/kWh"}
         if prev is not None:
             Tp = _cycle_mean(res, tb, prev)
-            eng["BMEP change"] = {"value": abs(T - Tp) / max(abs(Tp), 1e-9), "unit": "1"}
+            eng["BMEP_change"] = {"value": abs(T - Tp) / max(abs(Tp), 1e-9), "unit": "1"}
     ip = rep.get("intake_pressure")
     for n in (ip if isinstance(ip, list) else ([ip] if ip else [])):
         if n in res:
-            eng[f"MAP {n}"] = {"value": _cycle_mean(res, n, last) / 1e5, "unit": "bar"}
+            eng.setdefault("MAP", {})[n] = {"value": _cycle_mean(res, n, last) / 1e5,
+                                         "unit": "bar"}
     if fuel > 0 and air > 0:
         from cdasys.components.fluid.thermo import AFR_STOICH
         eng["lambda"] = {"value": air / fuel / AFR_STOICH, "unit": "1"}
     from cdasys.components.engine.airpath import ElectricSupercharger
     for n, c in model.components.items():
         if isinstance(c, ElectricSupercharger) and f"{n}.P_el" in res:
-            eng[f"{n} electric power"] = {"value": _cycle_mean(res, f"{n}.P_el", last),
+            eng.setdefault(n, {})["electric_power"] = {"value": _cycle_mean(res, f"{n}.P_el", last),
                                           "unit": "W"}
             if f"{n}.speed" in res:
-                eng[f"{n} speed"] = {"value": float(res[f"{n}.speed"][last][-1]) * 60 /
+                eng[n]["speed"] = {"value": float(res[f"{n}.speed"][last][-1]) * 60 /
                                      (2 * math.pi), "unit": "rpm"}
             if f"{n}.margin" in res and float(res[f"{n}.speed"][last][-1]) > 0:
                 mg = res[f"{n}.margin"][last]
-                eng[f"{n} flow / choke flow"] = {
+                eng[n]["flow_to_choke_flow"] = {
                     "value": _cycle_mean(res, f"{n}.margin", last), "unit": "1",
                     "range in the cycle": [float(mg.min()), float(mg.max())],
                     "note": f"cycle mean; the map spans {c.param['x_surge']:g} (surge) to "
                             "1 (choke)"}
     for n in ("ecu.egr_rate",):
         if n in res:
-            eng["EGR rate"] = {"value": float(res[n][last][-1]), "unit": "1"}
+            eng["EGR_rate"] = {"value": float(res[n][last][-1]), "unit": "1"}
     if imep_change:
-        eng["IMEP change"] = {"value": max(imep_change), "unit": "1",
+        eng["IMEP_change"] = {"value": max(imep_change), "unit": "1",
                               "note": "largest change of a firing cylinder's IMEP "
                                       "between the last two cycles"}
         eng["converged"] = bool(max(imep_change) < 1e-3)
+    eng.update(engine_mode(model, res, list(per_cyl)))
     out["engine"] = eng
     out["report_text"] = report_text(per_cyl, eng)
+    return out
+
+
+def engine_mode(model: Any, res: Result, cyl_names: list[str]) -> dict[str, Any]:
+    """The mode in effect at the end of the run (from the ECU's output, not the netlist's
+    description) and the cylinders deactivated (their `deac` input >= 0.5)."""
+    out: dict[str, Any] = {}
+    from cdasys.components.engine.control import EngineControl
+    for n, c in model.components.items():
+        if isinstance(c, EngineControl):
+            m = res[f"{n}.mode_out"][-1] if f"{n}.mode_out" in res else c.param["mode"]
+            out["mode"] = {"value": int(round(float(m))), "unit": "1",
+                           "note": "cylinders in use at the end of the run"}
+            break
+    deac = [c for c in cyl_names if f"{c}.deac" in res and res[f"{c}.deac"][-1] >= 0.5]
+    if out or deac:
+        out["deactivated_cylinders"] = deac
     return out
 
 
@@ -160,26 +179,39 @@ def report_text(per_cyl: dict[str, Any], eng: dict[str, Any]) -> str:
             v = e.get(c, {}).get("value")
             vals.append(f"{v:13.3f}" if v is not None else f"{'-':>13s}")
         lines.append(f"  {n:10s}  " + "  ".join(vals))
-    keys = ["speed", "BMEP", "brake torque", "BSFC", "lambda", "IMEP change"]
+    keys = ["speed", "BMEP", "brake_torque", "BSFC", "lambda", "IMEP_change"]
     lines.append("  engine: " + ", ".join(
-        f"{k} {eng[k]['value']:.4g} {eng[k]['unit']}" for k in keys if k in eng) +
-        "".join(f", {k} {v['value']:.4g} bar" for k, v in eng.items() if k.startswith("MAP")))
+        f"{k.replace('_', ' ')} {eng[k]['value']:.4g} {eng[k]['unit']}" for k in keys
+        if k in eng) + "".join(f", MAP {k} {v['value']:.4g} bar"
+                               for k, v in eng.get("MAP", {}).items()))
+    op = eng.get("mode")
+    if op:
+        deac = eng.get("deactivated_cylinders") or []
+        lines.append(f"  mode: {op['value']} cylinders" + (
+            f" (deactivated: {', '.join(deac)})" if deac else " (all firing)"))
     return "\n".join(lines)
+
+
+def _cyl_label(name: str, res: Result) -> tuple[str, bool]:
+    """"cyl1" for the Cylinder `cyl1.cyl` (the unit's name), and whether deactivated."""
+    deac = name in (res.summary.get("engine", {}).get("deactivated_cylinders") or [])
+    if f"{name}.deac" in res:
+        deac = bool(res[f"{name}.deac"][-1] >= 0.5)
+    short = name[:-4] if name.endswith(".cyl") else name
+    return short + (" (deactivated)" if deac else ""), deac
 
 
 def engine_plots(model: Any, res: Result, out: Path) -> list[str]:
     """p-theta and log p - log V of each cylinder (last cycle), brake torque and speed."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from cdasys.solver.plots import new_figure, save
     cyls = cylinders(model)
     files: list[str] = []
     if not cyls or res.angle is None:
         return files
     a_end = float(np.degrees(res.angle[-1]))
     last = _window(res, a_end - CYCLE_DEG, a_end)
-    fig1, ax1 = plt.subplots(figsize=(8, 4.5), dpi=110)
-    fig2, ax2 = plt.subplots(figsize=(6, 5), dpi=110)
+    fig1, ax1 = new_figure()
+    fig2, ax2 = new_figure((6, 5))
     for name, c in cyls.items():
         if f"{name}.p" not in res:
             continue
@@ -188,59 +220,61 @@ def engine_plots(model: Any, res: Result, out: Path) -> list[str]:
         th = (np.degrees(res.angle[last] - P["theta_tdc"]) + 360.0) % 720.0 - 360.0
         o = np.argsort(th)
         p = res[f"{name}.p"][last][o] / 1e5
-        ax1.plot(th[o], p, label=name, lw=1.1)
+        lab, off = _cyl_label(name, res)
+        # deactivated cylinders dashed: two with the same trace stay both visible
+        style = {"ls": (0, (4, 3)) if off else "-", "lw": 1.0 if off else 1.3}
+        if off and any(x.get_linestyle() == "--" for x in ax1.get_lines()):
+            style["ls"] = (3, (4, 3))
+        ax1.plot(th[o], p, label=lab, **style)
         V = geom.volume(th[o]) * 1e6
-        ax2.loglog(V, p, label=name, lw=1.0)
+        ax2.loglog(V, p, label=lab, **style)
     ax1.set_xlabel("crank angle from the cylinder's firing TDC [deg]")
     ax1.set_ylabel("cylinder pressure [bar]")
     ax1.set_xlim(-360, 360)
     ax1.set_title("Cylinder pressure, last cycle")
     ax1.grid(True, alpha=0.3)
     ax1.legend(fontsize=8)
-    fig1.tight_layout()
-    fig1.savefig(out / "pressure_theta.png")
+    save(fig1, out / "pressure_theta.png")
     ax2.set_xlabel("cylinder volume [cm^3]")
     ax2.set_ylabel("cylinder pressure [bar]")
     ax2.set_title("log p - log V, last cycle")
     ax2.grid(True, which="both", alpha=0.3)
     ax2.legend(fontsize=8)
-    fig2.tight_layout()
-    fig2.savefig(out / "pressure_volume.png")
-    plt.close(fig1)
-    plt.close(fig2)
+    save(fig2, out / "pressure_volume.png")
     files += ["pressure_theta.png", "pressure_volume.png"]
     rep = model.doc.get("report") or {}
     tb, sp = rep.get("brake_torque"), rep.get("speed")
     if tb in res or sp in res:
-        fig, axs = plt.subplots(2, 1, figsize=(8, 6), dpi=110, sharex=True)
+        fig, axs = new_figure((8, 6), 2, 1, sharex=True)
         two = _window(res, a_end - 2 * CYCLE_DEG, a_end)
         a = np.degrees(res.angle[two]) - (a_end - 2 * CYCLE_DEG)
         if tb in res:
-            axs[0].plot(a, res[tb][two], lw=0.9, label=tb)
+            axs[0].plot(a, res[tb][two], lw=0.9, label=f"brake torque ({tb})")
             axs[0].set_ylabel("brake torque [N*m]")
             axs[0].legend(fontsize=8)
             axs[0].grid(True, alpha=0.3)
         if sp in res:
-            axs[1].plot(a, res[sp][two] * 60 / (2 * math.pi), lw=0.9, label=sp)
+            axs[1].plot(a, res[sp][two] * 60 / (2 * math.pi), lw=0.9,
+                        label=f"crank speed ({sp})")
             axs[1].set_ylabel("speed [rpm]")
             axs[1].legend(fontsize=8)
             axs[1].grid(True, alpha=0.3)
         axs[1].set_xlabel("crank angle in the last two cycles [deg]")
         axs[1].set_xlim(0, 2 * CYCLE_DEG)
         axs[0].set_title("Brake torque and crank speed")
-        fig.tight_layout()
-        fig.savefig(out / "torque_speed.png")
-        plt.close(fig)
+        save(fig, out / "torque_speed.png")
         files.append("torque_speed.png")
     return files
 
 
 def write_cylinder_table(per_cyl: dict[str, Any], path: Path) -> None:
     import csv
+
+    from cdasys.solver.store import atomic_path
     if not per_cyl:
         return
     keys = list(next(iter(per_cyl.values())).keys())
-    with open(path, "w", newline="") as fh:
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["cylinder"] + [f"{k} [{per_cyl[next(iter(per_cyl))][k]['unit']}]"
                                    for k in keys])

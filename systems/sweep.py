@@ -43,7 +43,7 @@ from .yamlio import LDict, NetlistError
 SWEEP_KEYS = {"description", "model", "grid", "set", "methods"}
 # the columns of the table per controller (from the study's indices)
 INDEX_COLUMNS = [("torque_deviation_reduction", "1"), ("peak_to_peak_reduction", "1"),
-                 ("mhsg_average_power", "W"), ("torque_deviation", "N*m"),
+                 ("mhsg_average_power", "kW"), ("torque_deviation", "N*m"),
                  ("peak_to_peak", "N*m"), ("mhsg_within_limits", "-")]
 ENGINE_COLUMNS = [("BMEP", "bar"), ("BSFC", "g/kWh"), ("converged", "-")]
 
@@ -434,7 +434,7 @@ def read_table(path: Path) -> list[dict[str, str]]:
 
 MAPS = [("torque_deviation_reduction", "torque deviation reduction [%]", 100.0),
         ("peak_to_peak_reduction", "peak-to-peak reduction [%]", 100.0),
-        ("mhsg_average_power", "MHSG average power [kW]", 1e-3)]
+        ("mhsg_average_power", "MHSG average power [kW]", 1.0)]
 
 
 def write_maps(sweep: Sweep, out: Path) -> list[str]:

@@ -15,14 +15,14 @@ def test_cda_mode_at_1000_rpm_2_bar(cda_run, normal_run, timeseries):
     s, out = cda_run
     cyl = s["cylinders"]
     for n in ("cyl1.cyl", "cyl4.cyl"):
-        assert cyl[n]["fuel per cycle"]["value"] == 0.0          # no fuel
+        assert cyl[n]["fuel_per_cycle"]["value"] == 0.0          # no fuel
         assert abs(cyl[n]["PMEP"]["value"]) < 0.02              # no pumping loss
     for n in ("cyl2.cyl", "cyl3.cyl"):
-        assert cyl[n]["fuel per cycle"]["value"] > 0
+        assert cyl[n]["fuel_per_cycle"]["value"] > 0
     e, e4 = s["engine"], normal_run[0]["engine"]
     assert abs(e["BMEP"]["value"] - 2.0) < 0.02 and e["converged"]
     # the firing cylinders breathe at a higher manifold pressure: the reason CDA saves fuel
-    assert e["MAP manifold1.p"]["value"] > e4["MAP manifold1.p"]["value"] + 0.1
+    assert e["MAP"]["manifold1.p"]["value"] > e4["MAP"]["manifold1.p"]["value"] + 0.1
     assert e["BSFC"]["value"] < e4["BSFC"]["value"]
     print(f"BSFC: 4 cylinders {e4['BSFC']['value']:.1f} g/kWh, CDA {e['BSFC']['value']:.1f}")
     # mass in the closed loop of cylinders 1 and 4 (manifold 2, cylinders, runners,
@@ -55,16 +55,16 @@ def test_four_cylinder_mode_is_the_single_engine(normal_run):
     s, _ = normal_run
     imep = [c["IMEP_net"]["value"] for c in s["cylinders"].values()]
     assert max(imep) / min(imep) - 1 < 0.06
-    assert all(c["fuel per cycle"]["value"] > 0 for c in s["cylinders"].values())
-    assert s["engine"]["MAP manifold2.p"]["value"] == pytest.approx(
-        s["engine"]["MAP manifold1.p"]["value"], rel=0.01)
+    assert all(c["fuel_per_cycle"]["value"] > 0 for c in s["cylinders"].values())
+    assert s["engine"]["MAP"]["manifold2.p"]["value"] == pytest.approx(
+        s["engine"]["MAP"]["manifold1.p"]["value"], rel=0.01)
 
 
 def test_egr_tracks_its_target(tmp_path, models):
     r = cdasys.load(models / "normal.yaml", {"ecu.egr_table": "[0.1] * 12".replace(
         "[0.1] * 12", str([0.1] * 12))}).simulate(progress=False)
-    assert r.summary.get("stopped by", "").startswith("ecu: steady state")
-    assert abs(r.summary["engine"]["EGR rate"]["value"] - 0.10) < 0.005
+    assert r.summary.get("stopped_by", "").startswith("ecu: steady state")
+    assert abs(r.summary["engine"]["EGR_rate"]["value"] - 0.10) < 0.005
     assert abs(r.summary["engine"]["BMEP"]["value"] - 2.0) < 0.02
 
 
@@ -99,12 +99,12 @@ def test_supercharged_cda_point(models):
                                           "ecu.fuel_start": "30 mg"}).simulate(progress=False)
     e = r.summary["engine"]
     assert abs(e["BMEP"]["value"] - 6.0) < 0.02
-    margin = e["supercharger flow / choke flow"]["value"]     # cycle mean operating point
+    margin = e["supercharger"]["flow_to_choke_flow"]["value"]     # cycle mean operating point
     assert 0.25 < margin < 1.0
-    assert e["supercharger electric power"]["value"] > 0
-    assert e["supercharger speed"]["value"] > 10000
-    print(f"supercharger: {e['supercharger speed']['value']:.0f} rpm, "
-          f"{e['supercharger electric power']['value']:.0f} W, flow/choke {margin:.2f}")
+    assert e["supercharger"]["electric_power"]["value"] > 0
+    assert e["supercharger"]["speed"]["value"] > 10000
+    print(f"supercharger: {e['supercharger']['speed']['value']:.0f} rpm, "
+          f"{e['supercharger']['electric_power']['value']:.0f} W, flow/choke {margin:.2f}")
 
 
 def test_mode_switch_4_2_4_in_one_run(tmp_path_factory, cli_module, timeseries):

@@ -11,7 +11,7 @@ import cdasys
 def test_converges_to_the_target(normal_run):
     s, _ = normal_run
     e = s["engine"]
-    assert e["converged"] is True and e["IMEP change"]["value"] < 1e-3
+    assert e["converged"] is True and e["IMEP_change"]["value"] < 1e-3
     assert abs(e["BMEP"]["value"] - 2.0) < 0.02
     assert e["speed"]["value"] == pytest.approx(1000.0, rel=1e-3)
 
@@ -19,8 +19,8 @@ def test_converges_to_the_target(normal_run):
 def test_in_the_range_of_a_real_engine(normal_run):
     s, out = normal_run
     e = s["engine"]
-    for k in ("MAP manifold1.p", "MAP manifold2.p"):
-        assert 0.3 <= e[k]["value"] <= 0.6, (k, e[k])
+    for k in ("manifold1.p", "manifold2.p"):
+        assert 0.3 <= e["MAP"][k]["value"] <= 0.6, (k, e["MAP"][k])
     assert 280 <= e["BSFC"]["value"] <= 450
     assert e["lambda"]["value"] == pytest.approx(1.0, abs=0.02)
     for name, c in s["cylinders"].items():

@@ -163,11 +163,11 @@ def test_1000_rpm_paper_controller(cda_study):
     s, _, _ = cda_study
     c = _ctrl(s, "paper")
     assert c["mhsg_within_limits"]
-    assert 2e3 <= c["mhsg_average_power"] <= 5e3
+    assert 2 <= c["mhsg_average_power"] <= 5      # kW
     assert c["torque_deviation_reduction"] > 0.5
     assert c["peak_to_peak_reduction"] > 0.1
     print(f"1000 rpm paper: TD {c['torque_deviation_reduction']:.1%}, "
-          f"PP {c['peak_to_peak_reduction']:.1%}, {c['mhsg_average_power'] / 1e3:.2f} kW")
+          f"PP {c['peak_to_peak_reduction']:.1%}, {c['mhsg_average_power']:.2f} kW")
 
 
 @pytest.mark.xfail(strict=True, reason=(
@@ -192,8 +192,8 @@ def test_3000_rpm_limit_aware_beats_the_paper(tmp_path, cli):
     assert la["torque_deviation_reduction"] > 1.3 * pa["torque_deviation_reduction"]
     assert la["torque_deviation_reduction"] > pa["torque_deviation_reduction"] + 0.04
     print(f"3000 rpm: paper TD {pa['torque_deviation_reduction']:.1%} "
-          f"({pa['mhsg_average_power'] / 1e3:.2f} kW), limit-aware "
-          f"{la['torque_deviation_reduction']:.1%} ({la['mhsg_average_power'] / 1e3:.2f} kW)")
+          f"({pa['mhsg_average_power']:.2f} kW), limit-aware "
+          f"{la['torque_deviation_reduction']:.1%} ({la['mhsg_average_power']:.2f} kW)")
 
 
 def test_the_limits_are_what_holds_the_1000_rpm_result_back(tmp_path, cli):
@@ -212,7 +212,7 @@ def test_the_limits_are_what_holds_the_1000_rpm_result_back(tmp_path, cli):
     assert la["mhsg_peak_torque"] <= 100.0
     print(f"unlimited power: paper {pa['torque_deviation_reduction']:.1%}, limit-aware "
           f"{la['torque_deviation_reduction']:.1%}, peak {la['mhsg_peak_torque']:.1f} N m, "
-          f"{la['mhsg_average_power'] / 1e3:.2f} kW")
+          f"{la['mhsg_average_power']:.2f} kW")
 
 
 MOTORING = """

@@ -252,6 +252,17 @@ class EngineControl(SampledBlock):
             abs(target - rate) < max(P["egr_tol"], 0.0)
         pending = any(c > cycle for c in np.asarray(P["switch_cycles"], dtype=float))
         st["steady"] = st.get("steady", 0) + 1 if steady else 0
+        st["residual"] = max(abs(e) / P["bmep_tol"], change / P["change_tol"],
+                             abs(target - rate) / max(P["egr_tol"], 1e-12))
         if P["stop_when_converged"] and st["steady"] >= P["steady_cycles"] and not pending:
             self.request_stop(f"steady state after cycle {cycle}: BMEP {bmep / 1e5:.4f} bar")
         return out
+
+    def convergence(self):
+        """The steady-state criterion of `stop_when_converged` as a residual (<= 1:
+        holds), for the progress display."""
+        st = self.state
+        if not self.param["stop_when_converged"] or "residual" not in st:
+            return None
+        return {"residual": st["residual"], "steady": st.get("steady", 0),
+                "needed": int(self.param["steady_cycles"]), "cycle": st["cycle"]}

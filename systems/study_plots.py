@@ -1,0 +1,172 @@
+"""The plots of the MHSG study, drawn as the paper's figures (Jeong et al. 2021):
+
+- cylinder_pressures.png: the four cylinder pressures over the last cycle, the
+  deactivated cylinders dashed and marked;
+- torque_components.png (Fig. 12): indicated, inertia, friction and engine torque
+  from the cylinder pressures, against the brake torque sensor;
+- desired_torque.png (Fig. 13): (a) the brake torque and its mean, (b) the torque
+  variation T(theta) - T(theta - 180 deg), (c) the desired MHSG torque (Eq. 14);
+- mhsg_torque.png (Fig. 15): per controller the set-point after the compensation and
+  the actual MHSG torque in one colour pair, the desired torque, the limits;
+- torque_with_without_mhsg.png (Fig. 17): the torque of engine and MHSG without and
+  with each controller, and the MHSG's share at the crank.
+
+Figures are drawn outside pyplot (`cdasys.solver.plots.new_figure`): the user's
+matplotlib backend is never touched.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cdasys.solver.plots import new_figure, save
+from cdasys.solver.results import Result
+
+from .model import Model
+
+CYCLE, STEP = 720.0, 0.5
+# one hue per controller: (actual, set-point)
+PAIRS = {"paper": ("#1f77b4", "#9ecae9"), "limit_aware": ("#d62728", "#f4a6a6")}
+XLABEL = "crank angle in the cycle [deg] (0: firing TDC of cylinder 1)"
+
+
+def _last(res: Result, name: str) -> np.ndarray:
+    from .study import last_cycle
+    return last_cycle(res, name)
+
+
+def _finish(fig: Any, ax: Any, path: Path, fontsize: int = 8, ncol: int = 1) -> str:
+    ax.grid(alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=fontsize, ncol=ncol)
+    save(fig, path)
+    return path.name
+
+
+def _deactivated(res: Result) -> set[int]:
+    eng = res.summary.get("engine", {})
+    return {int(c[3]) for c in eng.get("deactivated_cylinders", []) if c[3:4].isdigit()}
+
+
+def cylinder_pressures(res: Result, out: Path, th: np.ndarray) -> str:
+    fig, ax = new_figure()
+    deac = _deactivated(res)
+    for i in range(1, 5):
+        n = f"cyl{i}.cyl.p"
+        if n in res:
+            off = i in deac
+            ax.plot(th, _last(res, n) / 1e5, lw=1.0 if off else 1.3, ls="--" if off else "-",
+                    label=f"cylinder {i}" + (" (deactivated)" if off else ""))
+    ax.set(xlabel=XLABEL, ylabel="cylinder pressure [bar]", xlim=(0, CYCLE),
+           title="Cylinder pressures, last cycle" + (
+               f" (cylinders {', '.join(map(str, sorted(deac)))} deactivated)"
+               if deac else ""))
+    return _finish(fig, ax, out / "cylinder_pressures.png")
+
+
+def torque_components(models: dict[str, Model], res: Result, ctrl: str, ctrl_m: str,
+                      out: Path) -> str | None:
+    est = models[ctrl_m].components[ctrl].state.get("estimate")
+    if est is None:
+        return None
+    fig, ax = new_figure()
+    ang = np.degrees(est["angle"]) - np.degrees(est["angle"][0])
+    for k, lab in (("indicated", "indicated (Eq. 9)"), ("inertia", "inertia (Eq. 10)"),
+                   ("friction", "friction (Eqs. 11-12)"), ("engine", "engine = sum (Eq. 13)")):
+        ax.plot(ang, est[k], lw=1.1, label=lab)
+    ax.plot(ang, np.interp(est["angle"], res.angle, res["brake.tau"]), "k--", lw=1.0,
+            label="brake torque (sensor)")
+    ax.set(xlabel="crank angle in the cycle [deg]", ylabel="torque [N*m]", xlim=(0, CYCLE),
+           title=f"Engine torques from the cylinder pressures ({ctrl_m}; paper Fig. 12)")
+    return _finish(fig, ax, out / "torque_components.png")
+
+
+def desired_torque(res: Result, ratio: float, out: Path, th: np.ndarray) -> str:
+    """Fig. 13: mean, variation and the desired MHSG torque of the engine without MHSG."""
+    T = _last(res, "brake.tau")
+    k = len(T) // 4
+    shifted = np.roll(T, k)
+    fig, axs = new_figure((8, 7), 3, 1, sharex=True)
+    axs[0].plot(th, T, lw=1.2, label="brake torque T(theta)")
+    axs[0].plot(th, shifted, lw=1.0, ls="--", label="T(theta - 180 deg)")
+    axs[0].axhline(float(T.mean()), color="k", lw=0.8, label=f"mean {T.mean():.1f} N*m")
+    axs[0].set(ylabel="torque [N*m]", title="(a) brake torque and its mean")
+    axs[1].plot(th, T - shifted, lw=1.2, color="tab:purple", label="T(theta) - T(theta - 180)")
+    axs[1].set(ylabel="torque [N*m]", title="(b) torque variation")
+    axs[2].plot(th, 0.5 * (shifted - T), lw=1.2, color="tab:green",
+                label="desired at the crank, Eq. 14")
+    axs[2].plot(th, 0.5 * (shifted - T) / ratio, lw=1.0, ls="--", color="tab:olive",
+                label=f"desired at the MHSG shaft (/ {ratio:g})")
+    axs[2].set(ylabel="torque [N*m]", xlabel=XLABEL, xlim=(0, CYCLE),
+               title="(c) desired MHSG torque")
+    for ax in axs:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right")
+    fig.suptitle("Desired MHSG torque from the torque of the engine without MHSG "
+                 "(paper Fig. 13)", fontsize=10)
+    save(fig, out / "desired_torque.png")
+    return "desired_torque.png"
+
+
+def mhsg_torque(models: dict[str, Model], results: dict[str, Result], ctrl: str,
+                out: Path, th: np.ndarray) -> str:
+    fig, ax = new_figure((8, 5))
+    lim = None
+    for m, r in results.items():
+        if m == "none":
+            continue
+        dark, light = PAIRS.get(m, ("#2ca02c", "#98df8a"))
+        des = models[m].components[ctrl].state.get("desired")
+        if des is not None and m == "paper":
+            ax.plot(th, des, color="k", lw=1.0, ls="--", label="desired, Eq. 14")
+        ax.plot(th, _last(r, "mhsg_cmd.y"), color=light, lw=1.6,
+                label=f"set-point after compensation ({m})")
+        ax.plot(th, _last(r, "mhsg.tau_m"), color=dark, lw=1.2, label=f"actual ({m})")
+        lim = _last(r, "mhsg.T_lim")
+    if lim is not None:
+        ax.plot(th, lim, color="gray", lw=0.9, ls=":", label="limit: min(100 N*m, 10 kW / w)")
+        ax.plot(th, -lim, color="gray", lw=0.9, ls=":")
+    ax.set(xlabel=XLABEL, ylabel="MHSG torque at its shaft [N*m]", xlim=(0, CYCLE),
+           title="MHSG torque: desired, set-point and actual (paper Fig. 15)")
+    return _finish(fig, ax, out / "mhsg_torque.png", 7, ncol=2)
+
+
+def with_without(results: dict[str, Result], ratio: float, out: Path,
+                 th: np.ndarray) -> str:
+    fig, axs = new_figure((8, 6.5), 2, 1, sharex=True, height_ratios=[2, 1])
+    for m, r in results.items():
+        T = _last(r, "brake.tau") + ratio * _last(r, "mhsg.tau_m")
+        col = "k" if m == "none" else PAIRS.get(m, ("#2ca02c", ""))[0]
+        axs[0].plot(th, T, color=col, lw=1.3 if m == "none" else 1.1,
+                    label="without MHSG" if m == "none" else f"with MHSG ({m})")
+        if m != "none":
+            axs[1].plot(th, ratio * _last(r, "mhsg.tau_m"), color=col, lw=1.1,
+                        label=f"MHSG at the crank ({m})")
+    axs[0].set(ylabel="brake + ratio x MHSG torque [N*m]",
+               title="Torque of engine and MHSG over one cycle (paper Fig. 17)")
+    axs[1].set(xlabel=XLABEL, ylabel="ratio x MHSG torque [N*m]", xlim=(0, CYCLE))
+    for ax in axs:
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8, loc="upper right")
+    save(fig, out / "torque_with_without_mhsg.png")
+    return "torque_with_without_mhsg.png"
+
+
+def study_plots(models: dict[str, Model], results: dict[str, Result], ctrl: str,
+                out: Path) -> list[str]:
+    th = np.arange(0.0, CYCLE, STEP)
+    ratio = float(models["none"].components[ctrl].param["ratio"])
+    ctrl_m = next((m for m in ("paper", "limit_aware") if m in results), None)
+    files = [cylinder_pressures(results[ctrl_m or "none"], out, th)]
+    if ctrl_m:
+        f = torque_components(models, results[ctrl_m], ctrl, ctrl_m, out)
+        files += [f] if f else []
+    files.append(desired_torque(results["none"], ratio, out, th))
+    if ctrl_m:
+        files.append(mhsg_torque(models, results, ctrl, out, th))
+    files.append(with_without(results, ratio, out, th))
+    return files
