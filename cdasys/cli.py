@@ -156,9 +156,7 @@ def _run_study(args: argparse.Namespace, model: Any) -> int:
     s = run_mhsg_study(args.file, out, _parse_sets(getattr(args, "set", None) or []),
                        command=_command(), csv=args.csv, mat=args.mat, **settings)
     op = s.get("operating_point", {})
-    print("  operating point: " + ", ".join(
-        f"{k.replace('_', ' ')} {v['value']:.4g} {v['unit']}" if isinstance(v, dict)
-        else f"{k.replace('_', ' ')} {', '.join(v) or 'none'}" for k, v in op.items()))
+    print("  operating point: " + ", ".join(_op_text(k, v) for k, v in op.items()))
     ov = s.get("provenance", {}).get("overrides")
     if ov:
         print("  overrides: " + ", ".join(f"{k}={v}" for k, v in ov.items()))
@@ -173,6 +171,14 @@ def _run_study(args: argparse.Namespace, model: Any) -> int:
     print(f"  {time.perf_counter() - t0:.1f} s; wrote {out}/summary.json, "
           f"{len(s.get('plots', []))} plots, and a run folder per controller")
     return 0
+
+
+def _op_text(k: str, v: Any) -> str:
+    if k == "mode":
+        return f"mode {v['value']} cylinders"
+    if isinstance(v, dict):
+        return f"{k.replace('_', ' ')} {v['value']:.4g} {v['unit']}"
+    return f"{k.replace('_', ' ')} {', '.join(v) or 'none'}"
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:

@@ -127,10 +127,14 @@ class Progress:
         if conv is None:
             return self.cap, ""
         r = float(conv["residual"])
-        self.history.append(max(r, 1e-12))
+        if math.isfinite(r):
+            self.history.append(max(r, 1e-12))
         steady, needed = int(conv.get("steady", 0)), int(conv.get("needed", 1))
-        post = f"residual {r:.3g} (converged at <= 1, {steady}/{needed} cycles)"
+        post = (f"residual {r:.3g}" if math.isfinite(r) else "residual -") + \
+            f" (converged at <= 1, {steady}/{needed} cycles)"
         left = float(needed - steady)
+        if not math.isfinite(r):
+            return self.cap, post
         if r > 1.0:
             h = self.history[-4:]
             rate = (h[-1] / h[0]) ** (1.0 / (len(h) - 1)) if len(h) > 1 else 1.0

@@ -101,6 +101,9 @@ class Simulator:
         self.blocks: list[tuple[str, SampledBlock]] = [
             (n, b) for n, b in compiled.flat.blocks.items()]  # type: ignore[attr-defined]
         wanted = select_outputs(dae.names, exp.outputs)
+        #: the signals of the Result: the selection; what the blocks and events read
+        #: besides is computed (out_names) but not kept
+        self.selected = list(wanted)
         for _, b in self.blocks:
             for k in b.port_decls():
                 n = f"{b.name}.{k}"
@@ -112,6 +115,7 @@ class Simulator:
                         wanted += [m for m in names if m not in wanted]
         if exp.domain == "crank" and exp.crank not in wanted:
             wanted.append(exp.crank)  # type: ignore[arg-type]
+            self.selected.append(exp.crank)  # type: ignore[arg-type]
         self._setup_events()
         for comp, ev, _ in self.events:
             for n in ev.needs:
@@ -611,14 +615,15 @@ class Simulator:
         A = np.concatenate(res_res, axis=1)
         S = np.concatenate(res_s)
         T = np.concatenate(res_t)
-        signals = {n: A[i] for i, n in enumerate(self.out_names)}
-        units = {n: self.dae.units.get(n, "1") for n in self.out_names}
+        keep = set(self.selected)
+        signals = {n: A[i] for i, n in enumerate(self.out_names) if n in keep}
+        units = {n: self.dae.units.get(n, "1") for n in signals}
         angle = S if self.exp.domain == "crank" else None
-        if angle is None and self.exp.crank and self.exp.crank in signals:
-            angle = signals[self.exp.crank]
+        if angle is None and self.exp.crank and self.exp.crank in self.out_names:
+            angle = A[self.out_names.index(self.exp.crank)]
         return Result(time=T, signals=signals, units=units, angle=angle,
                       descriptions={n: self.dae.descriptions.get(n, "")
-                                    for n in self.out_names}, failed=failed)
+                                    for n in signals}, failed=failed)
 
 
 def simulate(compiled: Compiled, exp: Experiment) -> Result:

@@ -33,8 +33,7 @@ def engine_outputs(model: Any) -> list[str]:
     """Signals the engine report needs (added to the run's outputs)."""
     names = []
     for n in cylinders(model):
-        names += [f"{n}.{v}" for v in ("p", "m_inj", "m_air_in", "W", "T_u", "T_b", "x_b",
-                                        "tau", "deac")]
+        names += [f"{n}.{v}" for v in ("p", "m_inj", "m_air_in", "deac")]
     rep = model.doc.get("report") or {}
     for k in ("brake_torque", "speed", "intake_pressure"):
         v = rep.get(k)
@@ -163,7 +162,8 @@ def engine_mode(model: Any, res: Result, cyl_names: list[str]) -> dict[str, Any]
             out["mode"] = {"value": int(round(float(m))), "unit": "1",
                            "note": "cylinders in use at the end of the run"}
             break
-    deac = [c for c in cyl_names if f"{c}.deac" in res and res[f"{c}.deac"][-1] >= 0.5]
+    deac = [c[:-4] if c.endswith(".cyl") else c for c in cyl_names
+            if f"{c}.deac" in res and res[f"{c}.deac"][-1] >= 0.5]
     if out or deac:
         out["deactivated_cylinders"] = deac
     return out
@@ -194,10 +194,10 @@ def report_text(per_cyl: dict[str, Any], eng: dict[str, Any]) -> str:
 
 def _cyl_label(name: str, res: Result) -> tuple[str, bool]:
     """"cyl1" for the Cylinder `cyl1.cyl` (the unit's name), and whether deactivated."""
-    deac = name in (res.summary.get("engine", {}).get("deactivated_cylinders") or [])
+    short = name[:-4] if name.endswith(".cyl") else name
+    deac = short in (res.summary.get("engine", {}).get("deactivated_cylinders") or [])
     if f"{name}.deac" in res:
         deac = bool(res[f"{name}.deac"][-1] >= 0.5)
-    short = name[:-4] if name.endswith(".cyl") else name
     return short + (" (deactivated)" if deac else ""), deac
 
 

@@ -157,7 +157,8 @@ def run_mhsg_study(path: str | Path, out: Path, overrides: dict[str, Any] | None
         idx["peak_to_peak_reduction"] = 1 - idx["peak_to_peak"] / base_idx["peak_to_peak"]
     summary = {
         "status": "completed",
-        "provenance": results["none"].summary.get("provenance"),
+        "provenance": {**(results["none"].summary.get("provenance") or {}),
+                       "overrides": {str(k): str(v) for k, v in (overrides or {}).items()}},
         "model": str(path),
         "operating_point": operating_point(models["none"], results["none"]),
         "controllers": {m: {k: _figure(k, v) for k, v in idx.items()}

@@ -204,11 +204,21 @@ experiment:
   output_angle: 0.5 deg
   rtol: 1e-6
   atol: 1e-8
-  outputs: [mhsg.*, mhsg_cmd.y, output.tau, battery.SOC, battery.v, rotor.w, supercharger.speed, supercharger.margin, supercharger.P_el, cyl*.cyl.p, cyl*.cyl.V, cyl*.cyl.T, cyl*.cyl.x_b, cyl*.cyl.m, cyl*.runner.m, cyl*.valve_*.m_flow, manifold*.p,
-            manifold*.m, manifold*.mXi*, collector14.*, exhaust.p, charge*.p, maf.m_flow,
-            egr_meter.*, egr_in_meter.*, maf.m_total, egr_pipe.m, egr_pipe.mXi*, ambient.m_out,
-            cyl*.cyl.m_inj, exhaust.m, charge*.m, three_way.*, manifold_valve.opening, manifold_valve.m_flow, egr_valve.opening,
-            supercharger.*, brake.tau, crank.w, friction.tau, ecu.*, monitor.*]
+  # The default signals (every one stored lossless on the 0.5 deg grid in results.nc,
+  # about 18 MB for a converged run): what the report, the plots and an engine engineer
+  # look at first, and every mass of the model (for balances). Ask for more with
+  # --set experiment.outputs=... (e.g. '[*]' for every variable): a new selection
+  # compiles only the small output library, never the model's right-hand side.
+  outputs: [cyl*.cyl.p, cyl*.cyl.T, cyl*.cyl.x_b, cyl*.cyl.m, cyl*.cyl.tau, cyl*.cyl.m_inj,
+            cyl*.cyl.m_air_in, cyl*.cyl.deac, cyl*.valve_in.m_flow, cyl*.valve_ex.m_flow,
+            cyl*.runner.m, "manifold?.p", "manifold?.m", collector14.p, collector14.m,
+            exhaust.p, exhaust.m, "charge?.p", "charge?.m", egr_pipe.m, maf.m_flow,
+            maf.m_total, manifold_valve.m_flow, manifold_valve.opening, three_way.m_a,
+            three_way.x, ambient.m_out, egr_meter.m_flow, crank.w, brake.tau, output.tau,
+            friction.tau, mhsg.tau_m, mhsg.tau_ref, mhsg.T_lim, mhsg.w, mhsg.P_el,
+            mhsg_cmd.y, battery.SOC, supercharger.speed, supercharger.P_el,
+            supercharger.margin, ecu.throttle, ecu.spark, ecu.fuel*, ecu.BMEP, ecu.egr_rate,
+            ecu.mode_out, ecu.egr_valve, ecu.boost_speed, monitor.PcylMax, monitor.N_mean]
 
 report:
   brake_torque: brake.tau
@@ -216,5 +226,5 @@ report:
   intake_pressure: [manifold1.p, manifold2.p]
 
 plots:
-  - {title: Intake and exhaust pressures, x: angle, y: [manifold1.p, manifold2.p, exhaust.p, collector14.p], unit: bar, file: manifolds.png}
-  - {title: Control loop, x: angle, y: [ecu.BMEP], unit: bar, file: bmep_loop.png}
+  - {title: Intake and exhaust pressures, ylabel: pressure, x: angle, y: [collector14.p, exhaust.p, manifold1.p, manifold2.p], unit: bar, file: manifolds.png}
+  - {title: Control loop, ylabel: BMEP of the last cycle, x: angle, y: [ecu.BMEP], unit: bar, file: bmep_loop.png}
