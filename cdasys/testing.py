@@ -21,6 +21,7 @@ with `connect("dut.flange_b", "load.flange_a")`.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 from cdasys.solver import Result, Simulator, compile_model
@@ -45,7 +46,14 @@ def make(type_name: str, name: str = "dut", start: dict[str, Any] | None = None,
 class Bench:
     """A small test bench around one component."""
 
-    def __init__(self, type_name: str, start: dict[str, Any] | None = None, **params: Any):
+    def __init__(self, type_name: str, start: dict[str, Any] | None = None,
+                 library: str | Path | list[str | Path] | None = None, **params: Any):
+        """`library`: a Python file of your own components (or a list of them), loaded
+        as a netlist's `library:` is, before the component is made."""
+        from cdasys.systems.build import load_library
+        libs = [library] if isinstance(library, (str, Path)) else list(library or [])
+        for lib in libs:
+            load_library(Path(lib), f"Bench(library={lib})")
         self.components: dict[str, Any] = {"dut": make(type_name, "dut", start, **params)}
         self.connections: list[Connection] = []
         self._n = 0

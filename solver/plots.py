@@ -24,7 +24,7 @@ def new_figure(figsize: tuple[float, float] = (8, 4.5), nrows: int = 1, ncols: i
 def save(fig: Any, path: Path) -> Path:
     """Lay out and write a figure (PNG) through a temporary name renamed at the end."""
     from .store import atomic_path
-    fig.tight_layout()
+    fig.set_layout_engine("tight")
     with atomic_path(Path(path)) as tmp:
         fig.savefig(tmp, format=Path(path).suffix.lstrip(".") or "png")
     return Path(path)

@@ -203,7 +203,11 @@ def write_store(res: Result, path: str | Path) -> Path:
             var = f.create_variable(c, d, data=v, **(comp if len(d) > 1 else {}))
             var.attrs.update(a)
         for n in res.names():
-            var = f.create_variable(n, dims, data=_values(res, n, sizes), **comp)
+            v = _values(res, n, sizes)
+            # one chunk per variable (< 1 MB for 80 cycles): better compression, less
+            # bookkeeping than many small chunks
+            chunks = v.shape if v.nbytes <= 8 << 20 else True
+            var = f.create_variable(n, dims, data=v, chunks=chunks, **comp)
             var.attrs.update(_attrs(res, n))
             if coord_names:
                 var.attrs["coordinates"] = coord_names

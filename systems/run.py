@@ -139,6 +139,7 @@ def write_run(model: Model, res: Result, out: Path, csv: str | None = None,
     try:
         log.info("writing %s/ (%d signals x %d samples)", out, len(res.names()),
                  len(res.time))
+        plotting = _start_plots(model, res, out)   # in a child process when it can
         res.write_store(out / "results.nc")
         files.append("results.nc")
         if csv is not None:
@@ -150,7 +151,7 @@ def write_run(model: Model, res: Result, out: Path, csv: str | None = None,
             res.write_mat(out / doing)
             files.append(doing)
         doing = "the plots"
-        files += _plots(model, res, out)
+        files += _finish_plots(plotting, model, res, out)
         if res.summary.get("cylinders"):
             from .report import write_cylinder_table
             write_cylinder_table(res.summary["cylinders"], out / "cylinders.csv")
@@ -174,6 +175,39 @@ def _finish_summary(model: Model, res: Result, out: Path, files: list[str]) -> N
     res.summary["plots"] = [f for f in files if f.endswith(".png")]
     res.summary["files"] = files + ["summary.json"]
     res.write_summary(out / "summary.json")
+
+
+def _start_plots(model: Model, res: Result, out: Path) -> Any:
+    """Draw the plots in a forked child process while this one writes the results
+    (the two take about as long); None where fork is not available."""
+    import multiprocessing as mp
+    if "fork" not in mp.get_all_start_methods():
+        return None
+    ctx = mp.get_context("fork")
+    q = ctx.SimpleQueue()
+
+    def child() -> None:
+        try:
+            files = _plots(model, res, out)
+            q.put((files, res.summary.get("plot errors", [])))
+        except BaseException as exc:  # noqa: BLE001 - reported by the parent
+            q.put(([], [f"plots: {type(exc).__name__}: {exc}"]))
+    proc = ctx.Process(target=child, daemon=True)
+    proc.start()
+    return proc, q
+
+
+def _finish_plots(plotting: Any, model: Model, res: Result, out: Path) -> list[str]:
+    if plotting is None:
+        return _plots(model, res, out)
+    proc, q = plotting
+    proc.join()
+    if q.empty():          # the child died: draw them here
+        return _plots(model, res, out)
+    files, errors = q.get()
+    if errors:
+        res.summary["plot errors"] = errors
+    return files
 
 
 def _plots(model: Model, res: Result, out: Path) -> list[str]:

@@ -1,0 +1,284 @@
+"""The run folder as an engineer uses it (issue 14, and the run-time part of issue 13):
+the results store read by xarray and cdasys.open_result, the dsres .mat read by DyMat,
+CSV on request, provenance, outputs without recompiling, progress and messages in a
+pipe, failed and interrupted runs that keep their results, safe run folders."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import cdasys
+from cdasys.solver.store import open_result
+
+ROOT = Path(__file__).resolve().parent.parent
+TWO = ROOT / "models/examples/two_inertias.yaml"
+
+CYCLE = """
+description: A block sampled once per engine cycle records a sine over the cycle and
+  plays it back as a crank-angle table in the next.
+components:
+  crank: {type: ConstantSpeed, params: {w_fixed: 100 rad/s}}
+  angle: {type: AngleSensor}
+  wave: {type: Sine, params: {amplitude: 1, f: 15.915494309189533 Hz}}
+  rec: {type: CycleProfileRecorder, params: {period: 720 deg, n: 1440}}
+  play: {type: ProfileSource, params: {n: 1440}}
+connections:
+  - [crank.flange, angle.flange]
+  - [wave.y, rec.u]
+  - [rec.profile, play.table]
+  - [angle.phi, play.angle]
+experiment: {domain: crank, crank: crank.phi, cycles: CYCLES, output_angle: 0.5 deg}
+"""
+
+BLOWUP_LIB = '''
+from cdasys.components.base import Component, Parameter, Variable, der, eq
+
+
+class BlowUp(Component):
+    """dx/dt = x^2 / T, x(0) = 1: x = 1 / (1 - t/T), infinite at t = T."""
+
+    T = Parameter("s", 1.0, "time to blow up")
+    x = Variable("1", 1.0, "the state")
+
+    def equations(self):
+        return [eq(self.T * der(self.x), self.x ** 2)]
+'''
+
+BLOWUP = """
+library: [blowup.py]
+components:
+  b: {type: BlowUp}
+experiment: {stop_time: 2 s, output_interval: 1 ms, max_num_steps: 3000}
+"""
+
+
+def cycle_model(netlist, cycles: int = 3) -> Path:
+    return netlist("cycle.yaml", CYCLE.replace("CYCLES", str(cycles)))
+
+
+def test_store_and_mat_hold_the_result_read_by_xarray_and_dymat(netlist, tmp_path):
+    """Engine layout (cycle x crank angle) read by xarray, open_result and DyMat."""
+    import DyMat
+    import xarray as xr
+    res = cdasys.run(cycle_model(netlist), out=tmp_path / "run", mat=True, progress=False)
+    with xr.open_dataset(tmp_path / "run/results.nc", engine="h5netcdf") as ds:
+        assert dict(ds.sizes) == {"cycle": 3, "crank_angle": 1441}
+        assert ds["crank_angle"].values[-1] == 720.0
+        K = 1440
+        for n in res.names():
+            v = ds[n].values
+            for c in range(3):     # row c is samples c*K ... (c+1)*K of the run
+                np.testing.assert_array_equal(v[c], res[n][c * K:(c + 1) * K + 1])
+            assert ds[n].attrs["units"] == res.unit(n)
+        np.testing.assert_array_equal(ds["time"].values.ravel()[:K], res.time[:K])
+    back = open_result(tmp_path / "run")
+    assert back.names() == res.names() and back.units == res.units
+    for n in res.names():
+        np.testing.assert_array_equal(back[n], res[n])
+    np.testing.assert_array_equal(back.angle, res.angle)
+    d = DyMat.DyMatFile(str(tmp_path / "run/timeseries.mat"))
+    assert set(d.names()) == set(res.names())
+    for n in res.names():
+        v = res[n]
+        want = v[[0, -1]] if np.all(v == v[0]) else v    # constants: start and end
+        np.testing.assert_array_equal(d.data(n), want)
+        assert d.description(n).endswith(f"[{res.unit(n)}]")
+    np.testing.assert_array_equal(d.abscissa("play.y", valuesOnly=True), res.time)
+
+
+def test_time_run_store_csv_and_units(tmp_path):
+    import pandas as pd
+    import xarray as xr
+    res = cdasys.run(TWO, out=tmp_path / "run", progress=False)
+    ds = xr.open_dataset(tmp_path / "run/results.nc", engine="h5netcdf")
+    np.testing.assert_array_equal(ds["J1.w"].values, res["J1.w"])
+    np.testing.assert_array_equal(ds["time"].values, res.time)
+    assert ds["spring.tau"].attrs["units"] == "N*m" == res.unit("spring.tau")
+    ds.close()
+    assert not (tmp_path / "run/timeseries.csv").exists()      # CSV only on request
+    res.write_csv(tmp_path / "t.csv", ["J1.w", "spring.tau"])
+    df = pd.read_csv(tmp_path / "t.csv", index_col=0)
+    assert list(df.columns) == ["J1.w [rad/s]", "spring.tau [N*m]"]
+    np.testing.assert_array_equal(df["J1.w [rad/s]"].to_numpy(), res["J1.w"])  # lossless
+    assert res.to_pandas().attrs["units"]["J1.w"] == "rad/s"
+
+
+def test_cli_csv_of_named_signals(cli, tmp_path):
+    p = cli("run", str(TWO), "--out", str(tmp_path / "r"), "--csv", "J1.*,spring.tau")
+    assert p.returncode == 0, p.stderr
+    head = (tmp_path / "r/timeseries.csv").read_text().splitlines()[0].split(",")
+    assert head[0] == "time [s]" and "spring.tau [N*m]" in head
+    assert all(h.startswith(("J1.", "spring.tau", "time")) for h in head)
+
+
+def test_a_new_output_selection_does_not_recompile_the_model(tmp_path, monkeypatch):
+    monkeypatch.setenv("CDASYS_CACHE", str(tmp_path / "cache"))
+    for sel in (["J1.*"], ["J2.*", "spring.*"]):
+        cdasys.load(TWO, {"experiment.outputs": sel}).simulate(compiled=True,
+                                                              progress=False)
+    libs = sorted(p.name for p in (tmp_path / "cache").glob("*.so"))
+    assert len([n for n in libs if not n.startswith("out-")]) == 1, libs   # one DAE
+    assert len([n for n in libs if n.startswith("out-")]) == 2, libs       # two outputs
+
+
+def test_summary_has_provenance_overrides_status_and_units(cli, tmp_path):
+    out = tmp_path / "r"
+    p = cli("run", str(TWO), "--out", str(out), "--set", "J2.J=0.5 kg*m^2",
+            "--set", "experiment.stop_time=0.5 s")
+    assert p.returncode == 0, p.stderr
+    s = json.loads((out / "summary.json").read_text())
+    pv = s["provenance"]
+    assert pv["overrides"] == {"J2.J": "0.5 kg*m^2", "experiment.stop_time": "0.5 s"}
+    assert pv["cdasys version"] == cdasys.__version__
+    assert "--set" in pv["command line"] and len(pv["model hash"]) == 16
+    assert s["status"] == "completed"
+    assert s["figures"]["spring.tau"]["unit"] == "N*m"
+    assert "J2.J=0.5 kg*m^2" in p.stdout              # the printed summary says it too
+    import xarray as xr
+    with xr.open_dataset(out / "results.nc", engine="h5netcdf") as ds:
+        assert json.loads(ds.attrs["provenance"])["overrides"] == pv["overrides"]
+        assert ds.attrs["cdasys_version"] == cdasys.__version__
+
+
+def test_version_and_quiet(cli, tmp_path):
+    p = cli("--version")
+    assert p.returncode == 0 and cdasys.__version__ in p.stdout
+    p = cli("-q", "run", str(TWO), "--out", str(tmp_path / "q"))
+    assert p.returncode == 0 and p.stderr == "", p.stderr
+
+
+def test_the_users_matplotlib_backend_is_left_alone(tmp_path):
+    code = ("import matplotlib; matplotlib.use('svg'); import cdasys; "
+            f"cdasys.run({str(TWO)!r}, out={str(tmp_path / 'r')!r}, progress=False); "
+            "print(matplotlib.get_backend())")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       cwd=ROOT, env={**os.environ, "MPLBACKEND": ""})
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip().lower() == "svg"
+
+
+def test_a_failed_run_keeps_its_states_up_to_the_failure(cli, netlist, tmp_path):
+    netlist("blowup.py", BLOWUP_LIB)
+    f = netlist("bu.yaml", BLOWUP)
+    p = cli("run", str(f), "--out", str(tmp_path / "r"))
+    assert p.returncode == 1
+    err = [ln for ln in p.stderr.splitlines() if not ln.startswith("cdasys: ")]
+    assert len(err) == 1 and err[0].startswith("error: simulation failed"), p.stderr
+    s = json.loads((tmp_path / "r/summary.json").read_text())
+    assert s["status"] == "failed" and "simulation failed at t = 0.99" in s["reason"]
+    r = open_result(tmp_path / "r")
+    # one segment (no events): before, only t = 0 was kept
+    assert r.time[-1] > 0.95 and len(r.time) > 950
+    t = r.time
+    ok = t < 0.9                       # the exact solution, away from the singularity
+    np.testing.assert_allclose(r["b.x"][ok], 1 / (1 - t[ok]), rtol=1e-3)
+
+
+def _start(args: list[str], cwd: Path) -> subprocess.Popen:
+    exe = Path(sys.executable).parent / "cdasys"
+    return subprocess.Popen([str(exe), *args], cwd=cwd, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "MPLBACKEND": "Agg"})
+
+
+def test_piped_run_shows_phases_and_progress_and_ctrl_c_is_an_interrupt(netlist,
+                                                                         tmp_path):
+    f = cycle_model(netlist, 100000)
+    proc = _start(["run", str(f), "--out", str(tmp_path / "r")], tmp_path)
+    seen: list[str] = []
+    t0 = time.monotonic()
+    assert proc.stderr is not None
+    for line in proc.stderr:          # read while the run goes on: lines are flushed
+        seen.append(line)
+        if "% " in line and "cycles" in line:
+            break
+        assert time.monotonic() - t0 < 120, seen
+    assert any("pipeline:" in ln for ln in seen) and any("integration:" in ln
+                                                          for ln in seen), seen
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and "simulation failed" not in err
+    s = json.loads((tmp_path / "r/summary.json").read_text())
+    assert s["status"] == "interrupted"
+    r = open_result(tmp_path / "r")
+    assert r.angle[-1] >= 4 * np.pi * (1 - 1e-9)      # the cycles done are kept
+
+
+def test_interrupt_while_writing_leaves_no_truncated_file(tmp_path, monkeypatch):
+    import h5netcdf
+
+    from cdasys import cli
+    real = h5netcdf.File.create_variable
+    calls = {"n": 0}
+
+    def flaky(self, *a, **k):
+        calls["n"] += 1
+        if calls["n"] > 5:
+            raise KeyboardInterrupt
+        return real(self, *a, **k)
+    monkeypatch.setattr(h5netcdf.File, "create_variable", flaky)
+    out = tmp_path / "r"
+    assert cli.main(["-q", "run", str(TWO), "--out", str(out), "--no-progress"]) == 130
+    assert not (out / "results.nc").exists()
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "interrupted" and "results.nc" in s["reason"]
+
+
+def test_out_folders_are_safe(cli, tmp_path):
+    out = tmp_path / "r"
+    assert cli("run", str(TWO), "--out", str(out)).returncode == 0
+    p = cli("run", str(TWO), "--out", str(out))
+    assert p.returncode == 2 and "not empty" in p.stderr and "--force" in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 2   # the loading message, the error
+    p = cli("run", str(TWO), "--out", str(out), "--force", "--set", "J2.J=1 kg*m^2")
+    assert p.returncode == 0, p.stderr
+    assert json.loads((out / "summary.json").read_text())["provenance"]["overrides"]
+    (tmp_path / "afile").write_text("x")
+    p = cli("run", str(TWO), "--out", str(tmp_path / "afile/sub"))
+    assert p.returncode == 2 and "integration" not in p.stderr    # before the run
+    assert p.stderr.strip().splitlines()[-1].startswith("error: cannot create the run")
+
+
+def test_concurrent_runs_never_share_a_folder(tmp_path):
+    from cdasys.systems.run import reserve_run_dir
+    got: list[Path] = []
+    ths = [threading.Thread(target=lambda: got.append(reserve_run_dir(tmp_path / "m")))
+           for _ in range(8)]
+    for t in ths:
+        t.start()
+    for t in ths:
+        t.join()
+    assert len(set(got)) == 8
+    procs = [_start(["-q", "run", str(TWO)], tmp_path) for _ in range(2)]
+    for p in procs:
+        p.communicate(timeout=300)
+        assert p.returncode == 0
+    folders = sorted((tmp_path / "runs").iterdir())
+    assert [f.name for f in folders] == ["two_inertias", "two_inertias-2"]
+    for f in folders:
+        assert open_result(f).time[-1] == pytest.approx(2.0)
+
+
+def test_bench_library_components_and_graph_folder(cli, netlist, tmp_path):
+    from cdasys.testing import Bench
+    lib = netlist("blowup.py", BLOWUP_LIB)
+    r = Bench("BlowUp", library=lib, T="10 s").simulate("1 s")
+    assert r["dut.x"][-1] == pytest.approx(1 / (1 - 0.1), rel=1e-4)
+    p = cli("components", "--library", str(lib))
+    assert p.returncode == 0 and "BlowUp" in p.stdout and "Inertia" not in p.stdout
+    p = cli("graph", str(TWO), cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "runs/two_inertias_graph.png").exists()
+    assert not list(tmp_path.glob("*.png"))
