@@ -26,4 +26,7 @@ def __getattr__(name: str):  # lazy public API, so `import cdasys` stays fast
     if name in ("load", "Model", "run"):
         from .api import Model, load, run
         return {"load": load, "Model": Model, "run": run}[name]
+    if name == "open_result":
+        from cdasys.solver.store import open_result
+        return open_result
     raise AttributeError(name)

@@ -106,14 +106,15 @@ def cda_run(cda_study):
 
 @pytest.fixture(scope="session")
 def timeseries():
-    """Read a run folder's timeseries.csv into {name: array} (units stripped)."""
+    """Read a run folder's results store into {name: array}, with "time" and (engine
+    runs) "crank angle" [deg]."""
     def _read(folder: Path) -> dict:
-        import csv
-
         import numpy as np
-        with open(folder / "timeseries.csv") as fh:
-            r = csv.reader(fh)
-            head = next(r)
-            data = np.array([[float(x) for x in row] for row in r])
-        return {h.rsplit(" [", 1)[0]: data[:, i] for i, h in enumerate(head)}
+
+        from cdasys import open_result
+        r = open_result(folder)
+        out = {"time": r.time, **r.signals}
+        if r.angle is not None:
+            out["crank angle"] = np.degrees(r.angle)
+        return out
     return _read

@@ -13,16 +13,14 @@ def test_run_writes_the_run_folder_and_never_overwrites(cli, models, tmp_path):
             "--set", "J2.J=0.5 kg*m^2", "--set", "experiment.stop_time=0.5 s")
     assert p.returncode == 0, p.stderr
     assert "real-time factor" in p.stdout
-    for f in ["timeseries.csv", "timeseries.mat", "summary.json", "speeds.png"]:
+    for f in ["results.nc", "summary.json", "speeds.png"]:
         assert (out / f).exists(), f
-    head = (out / "timeseries.csv").read_text().splitlines()[0]
-    assert "time [s]" in head and "J1.w [rad/s]" in head
     s = json.loads((out / "summary.json").read_text())
     assert s["counts"]["states"] == 4
-    assert s["simulated time"] == {"value": 0.5, "unit": "s"}
-    from scipy.io import loadmat
-    mat = loadmat(out / "timeseries.mat")
-    assert np.allclose(mat["time"].ravel()[-1], 0.5)
+    assert s["simulated_time"] == {"value": 0.5, "unit": "s"}
+    from cdasys import open_result
+    r = open_result(out)
+    assert np.allclose(r.time[-1], 0.5) and r.unit("J1.w") == "rad/s"
     # the default folder is new for every run
     p1 = cli("run", str(models / "examples/two_inertias.yaml"), "--set",
              "experiment.stop_time=0.1 s", cwd=tmp_path)

@@ -29,4 +29,4 @@ def test_compiled_equals_interpreted_and_is_cached(models, tmp_path, monkeypatch
     r2 = s2.run()
     assert r2["tank.p"][0] == pytest.approx(4e5)
     libs = list((tmp_path / "cache").glob("*.so"))
-    assert len(libs) == 1
+    assert len(libs) == 2       # the model's library and its output library
