@@ -222,9 +222,11 @@ def engine_plots(model: Any, res: Result, out: Path) -> list[str]:
         p = res[f"{name}.p"][last][o] / 1e5
         lab, off = _cyl_label(name, res)
         # deactivated cylinders dashed: two with the same trace stay both visible
-        style = {"ls": (0, (4, 3)) if off else "-", "lw": 1.0 if off else 1.3}
-        if off and any(x.get_linestyle() == "--" for x in ax1.get_lines()):
-            style["ls"] = (3, (4, 3))
+        # firing solid, deactivated dashed; the second of a group narrower and dashed
+        # (offset), so that two cylinders with the same trace both stay visible
+        group = [ln for ln in ax1.get_lines() if ("deactivated" in ln.get_label()) == off]
+        style = {"ls": ((3, (4, 3)) if group else (0, (4, 3))) if off else
+                 ((0, (6, 3)) if group else "-"), "lw": 1.1 if group else 2.0}
         ax1.plot(th[o], p, label=lab, **style)
         V = geom.volume(th[o]) * 1e6
         ax2.loglog(V, p, label=lab, **style)
