@@ -85,8 +85,9 @@ def _command() -> list[str]:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from cdasys.systems.run import run_model
-    log.info("pipeline: loading %s", args.file)
     model = _load(args)
+    # after loading: bad input stays one line of error (tests/test_errors.py)
+    log.info("pipeline: %s loaded (%d components)", args.file, len(model.components))
     if model.doc.get("study") and not args.single:
         return _run_study(args, model)
     settings: dict[str, Any] = {}

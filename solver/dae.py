@@ -239,19 +239,18 @@ def _nom(v) -> float:  # type: ignore[no-untyped-def]
 
 @dataclass
 class SegmentFunctions:
-    """The scaled segment DAE, its output function and how to map values into them."""
+    """The scaled segment DAE of a model: the whole right-hand side, and its two parts
+    (what the Newton iteration needs, and the accounting integrals)."""
 
     f: ca.Function          # (t=s, x, z, p=[p; d; extra], u) -> (ode, alg, quad, zero)
-    out: ca.Function        # (x, z, p, d, t) -> selected outputs
-    domain: str             # "time" | "crank"
-    n_x: int
-    n_extra: int
-    key: str
-    compiled: bool = False
+    dyn: ca.Function        # the same inputs -> (ode, alg)
+    quad: ca.Function       # the same inputs -> (quad)
+    key: str                # cache key of the compiled library
+    subs_in: list[ca.SX] = field(default_factory=list)
 
 
-def segment_functions(dae: DAE, out_names: list[str], domain: str = "time",
-                      crank: str | None = None) -> tuple[ca.Function, ca.Function, str]:
+def segment_functions(dae: DAE, domain: str = "time",
+                      crank: str | None = None) -> SegmentFunctions:
     """Build the integrator's DAE function for one segment, in scaled variables.
 
     Time domain: s in [0, 1], t = t0 + s*T, dx/ds = T f.  Crank domain: the independent
@@ -266,7 +265,6 @@ def segment_functions(dae: DAE, out_names: list[str], domain: str = "time",
     xn = ca.SX.zeros(nx)
     for i, k in enumerate(dyn):
         xn[k] = xd[i]
-    xn_out = ca.SX.sym("xn", nx)
     zn = ca.SX.sym("zn", len(dae.z))
     p = ca.SX.sym("p", dae.ps.numel())
     d = ca.SX.sym("d", dae.ds.numel())
@@ -276,10 +274,10 @@ def segment_functions(dae: DAE, out_names: list[str], domain: str = "time",
     znom = ca.SX.sym("z_nom", len(dae.z))
     x = xn * xnom
     zz = zn * znom
+    subs_in = [dae.xs, dae.zs, dae.ps, dae.ds, dae.t]
     if domain == "time":
         t0, T = ca.SX.sym("t0"), ca.SX.sym("T")
         t = t0 + s * T
-        subs_in = [dae.xs, dae.zs, dae.ps, dae.ds, dae.t]
         ode, alg = ca.substitute([dae.ode, dae.alg], subs_in, [x, zz, p, d, t])
         f_all = T * ode / xnom
         extra = ca.vertcat(t0, T)
@@ -291,7 +289,6 @@ def segment_functions(dae: DAE, out_names: list[str], domain: str = "time",
         k = dae.x.index(crank)
         tn = ca.SX.sym("t_state")
         D, T = ca.SX.sym("D"), ca.SX.sym("Tunused")
-        subs_in = [dae.xs, dae.zs, dae.ps, dae.ds, dae.t]
         ode, alg = ca.substitute([dae.ode, dae.alg], subs_in, [x, zz, p, d, tn])
         omega = ode[k]
         f_all = D * ode / omega / xnom
@@ -306,21 +303,38 @@ def segment_functions(dae: DAE, out_names: list[str], domain: str = "time",
         xin = ca.SX.sym("no_state")
         f_ode = ca.SX(0)
     pin = ca.vertcat(p, d, extra, xnom, znom)
+    ins = [s, xin, zn, pin, ca.SX(0, 1)]
     # common subexpression elimination: the media polynomials, geometry and flow laws
     # appear many times in a model; merging them makes the function ~3x smaller
-    f = ca.Function("cdasys_dae", [s, xin, zn, pin, ca.SX(0, 1)],
-                    [f_ode, alg, f_quad, ca.SX(0, 1)], ca.dyn_in(), ca.dyn_out(),
-                    {"cse": True})
-    idx = [dae.names.index(n) for n in out_names]
-    outs = dae.exprs[idx] if idx else ca.SX(0, 1)
-    tt = ca.SX.sym("t")
-    outs = ca.substitute([outs], subs_in, [xn_out * xnom, zz, p, d, tt])[0]
-    out = ca.Function("cdasys_out", [xn_out, zn, ca.vertcat(p, xnom, znom), d, tt], [outs],
-                      {"cse": True})
+    opts = {"cse": True}
+    f = ca.Function("cdasys_dae", ins, [f_ode, alg, f_quad, ca.SX(0, 1)], ca.dyn_in(),
+                    ca.dyn_out(), opts)
+    f_dyn = ca.Function("cdasys_dyn", ins, [f_ode, alg], ["t", "x", "z", "p", "u"],
+                        ["ode", "alg"], opts)
+    f_q = ca.Function("cdasys_quad", ins, [f_quad], ["t", "x", "z", "p", "u"], ["quad"],
+                      opts)
     # the key of the DAE function alone: the output selection has its own library
     # (compile_functions), so choosing other outputs never recompiles the DAE
-    key = function_key(f, domain)
-    return f, out, key
+    return SegmentFunctions(f, f_dyn, f_q, function_key(f, domain + "-split"), subs_in)
+
+
+def output_function(dae: DAE, names: list[str], name: str = "cdasys_out") -> ca.Function:
+    """(x, z, [p; x_nom; z_nom], d, t) -> the signals `names`, at one point (scaled
+    states and algebraics, as the integrator holds them)."""
+    xn = ca.SX.sym("xn", len(dae.x))
+    zn = ca.SX.sym("zn", len(dae.z))
+    p = ca.SX.sym("p", dae.ps.numel())
+    d = ca.SX.sym("d", dae.ds.numel())
+    xnom = ca.SX.sym("x_nom", len(dae.x))
+    znom = ca.SX.sym("z_nom", len(dae.z))
+    tt = ca.SX.sym("t")
+    pos = {n: i for i, n in enumerate(dae.names)}
+    idx = [pos[n] for n in names]
+    outs = dae.exprs[idx] if idx else ca.SX(0, 1)
+    outs = ca.substitute([outs], [dae.xs, dae.zs, dae.ps, dae.ds, dae.t],
+                         [xn * xnom, zn * znom, p, d, tt])[0]
+    return ca.Function(name, [xn, zn, ca.vertcat(p, xnom, znom), d, tt], [outs],
+                       {"cse": True})
 
 
 def function_key(f: ca.Function, salt: str = "") -> str:
@@ -373,28 +387,43 @@ def state_jacobian(f: ca.Function) -> ca.Function:
                        {"cse": True})
 
 
-def compile_functions(f: ca.Function, out: ca.Function, key: str,
-                      flags: tuple[str, ...] = ("-O1",)) -> tuple[ca.Function, ca.Function, bool]:
-    """Generate C code for the DAE function (with its state Jacobian) and, in a library
-    of its own, for the output function; compile them with the system C compiler and
-    load them. Each library is cached under its own hash: a second run loads it in
-    milliseconds, and a new output selection compiles only its (small) output library.
-    Returns (f, out, was_cached) where was_cached is of the DAE library."""
+def compile_functions(seg: SegmentFunctions, outs: list[ca.Function],
+                      flags: tuple[str, ...] = ("-O1",)
+                      ) -> tuple[ca.Function, list[ca.Function], bool]:
+    """Generate C code for the DAE's two parts (with the state Jacobian of the dynamic
+    part) and, in a library of its own, for the output functions; compile them with the
+    system C compiler and load them. Each library is cached under its own hash: a second
+    run loads it in milliseconds, and a new output selection compiles only its (small)
+    output library.
+
+    Returns (oracle, outputs, was_cached): the oracle is an MX Function of the DAE's
+    inputs calling the two compiled parts, so that the integrator's right-hand side
+    (ode, alg) and its accounting integrals (quad) are separate calls: neither computes
+    the other's outputs. was_cached is of the DAE library."""
     import logging
     log = logging.getLogger("cdasys")
-    lib = cache_dir() / f"{key}.so"
+    lib = cache_dir() / f"{seg.key}.so"
     cached = lib.exists()
     if not cached:
         log.info("C compile: the model's right-hand side and Jacobian (once; cached "
                  "under %s)", cache_dir())
-        _compile_library([f, state_jacobian(f)], lib, flags)
-    out_lib = cache_dir() / f"out-{function_key(out, key)}.so"
+        _compile_library([seg.dyn, state_jacobian(seg.dyn), seg.quad], lib, flags)
+    okey = function_key(ca.Function("outs", [], []), "".join(
+        function_key(o, seg.key) for o in outs))
+    out_lib = cache_dir() / f"out-{okey}.so"
     if not out_lib.exists():
-        log.info("C compile: the output function (%d signals)", out.sparsity_out(0).numel())
-        _compile_library([out], out_lib, flags)
-    fe = ca.external(f.name(), str(lib))
-    oe = ca.external(out.name(), str(out_lib))
-    return fe, oe, cached
+        log.info("C compile: the output functions (%s signals)",
+                 " + ".join(str(o.sparsity_out(0).numel()) for o in outs))
+        _compile_library(outs, out_lib, flags)
+    dyn = ca.external(seg.dyn.name(), str(lib))
+    quad = ca.external(seg.quad.name(), str(lib))
+    f = seg.f
+    ins = [ca.MX.sym(n, f.sparsity_in(i)) for i, n in enumerate(f.name_in())]
+    ode, alg = dyn.call(ins)
+    oracle = ca.Function("cdasys_dae", ins, [ode, alg, quad.call(ins)[0],
+                                             ca.MX(f.sparsity_out(3))],
+                         f.name_in(), f.name_out())
+    return oracle, [ca.external(o.name(), str(out_lib)) for o in outs], cached
 
 
 def _compile_library(funcs: list[ca.Function], lib: Path, flags: tuple[str, ...]) -> None:

@@ -1,33 +1,48 @@
-"""Integration of a compiled model, with sampled blocks between integrator calls.
+"""Integration of a compiled model, with sampled blocks and crank events between segments.
 
 The run is cut into segments at the sample instants of the sampled blocks (a time, or a
-crank angle); each segment is one call of a CVODES/IDAS integrator over a normalised
-grid, so the right-hand side stays compiled CasADi and no zero-crossing events are used
-(`casadi-notes.md`: cvodes/idas events gave silently wrong results as a sample clock).
-Sample instants at crank angles are exact because, in the crank domain, the independent
-variable of the integrator is the crank angle itself and time is a state.
+crank angle) and at components' crank events; each segment is one call of a CVODES/IDAS
+integrator over a normalised grid, so the right-hand side stays compiled CasADi and no
+zero-crossing events are used (`casadi-notes.md`: cvodes/idas events gave silently wrong
+results as a sample clock). Sample instants at crank angles are exact because, in the
+crank domain, the independent variable of the integrator is the crank angle itself and
+time is a state.
 
-Between segments the blocks are called in netlist order with their inputs at the instant
-and buffers of them over the interval just finished; their outputs are held (zero-order
-hold) as inputs `d` of the DAE until their next sample.
+What runs in Python per segment is small: the integrator call (numpy arrays in place,
+CasADi's buffer interface), the run-time outputs (only the signals that the blocks and
+events read, one compiled call per segment), the events and blocks due at its end. The
+signals of the result are computed once, after the run, from the stored states (one
+compiled call per segment, `outputs.py`). Between segments the blocks are called in
+netlist order with their inputs at the instant and buffers of them over the interval
+since their last sample; their outputs are held (zero-order hold) as inputs `d` of the
+DAE until their next sample.
+
+Integrator settings: the accounting integrals are CVODES quadratures without error
+control (Experiment.quad_error_control), and the Newton iteration converges to 1 % of
+the error tolerance (nonlin_conv_coeff 0.01, against CVODES's 0.1: fewer failed steps on
+the engine's flow reversals, measured in docs/pipeline.md).
 """
 
 from __future__ import annotations
 
-import fnmatch
 import logging
 import math
+import os
 import time as _time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from cdasys.components.base import SampledBlock, TableOutput
+from cdasys.components.base import SampledBlock
 
-from .dae import compile_functions, segment_functions
+from . import failure
+from .blocks import Blocks
+from .dae import compile_functions, output_function, segment_functions, split_quadratures
+from .events import CrankEvents, EventError
+from .experiment import Experiment, select_outputs
+from .outputs import OutputEvaluator
 from .pipeline import Compiled
 from .progress import Progress, quiet_solver, watch_interrupts
 from .results import Result
@@ -35,6 +50,8 @@ from .results import Result
 #: integrator counters summed per run: steps, right-hand-side evaluations, Newton matrix
 #: set-ups (Jacobian evaluations and factorisations), Newton iterations
 SOLVER_STATS = ("nsteps", "nfevals", "nlinsetups", "nniters")
+#: integrator options of every run (on top of the tolerances)
+INTEGRATOR_DEFAULTS: dict[str, Any] = {"nonlin_conv_coeff": 0.01}
 log = logging.getLogger("cdasys")
 
 
@@ -52,47 +69,8 @@ class SimulationInterrupted(SimulationError):
     """The user interrupted the run (Ctrl-C); `result` holds what was computed."""
 
 
-@dataclass
-class Experiment:
-    """How to run a model. Times in s, angles in rad (SI), as everywhere inside."""
-
-    start_time: float = 0.0
-    stop_time: float | None = 1.0
-    output_interval: float | None = None
-    rtol: float = 1e-6
-    atol: float = 1e-8
-    solver: str = "auto"         # auto | cvodes | idas
-    compiled: bool = False
-    domain: str = "time"         # time | crank
-    crank: str | None = None     # the crank angle variable, e.g. "crank.phi"
-    stop_angle: float | None = None
-    output_angle: float | None = None
-    max_num_steps: int = 200000
-    outputs: list[str] = field(default_factory=lambda: ["*"])
-    progress: bool = True
-
-    def validate(self) -> None:
-        if self.domain not in ("time", "crank"):
-            raise ValueError(f"experiment.domain must be time or crank, not {self.domain}")
-        if self.domain == "crank":
-            if not self.crank:
-                raise ValueError("experiment.crank must name the crank angle variable "
-                                 "(e.g. crank.phi) in the crank domain")
-            if self.stop_angle is None:
-                raise ValueError("give experiment.cycles or experiment.stop_angle in the "
-                                 "crank domain")
-        elif self.stop_time is None or self.stop_time <= self.start_time:
-            raise ValueError("experiment.stop_time must be after start_time")
-
-
-def select_outputs(names: list[str], patterns: list[str]) -> list[str]:
-    sel: list[str] = []
-    known = set(names)
-    for pat in patterns:
-        # an exact name first: "v[1]" is an array element, not a character class
-        hits = [pat] if pat in known else [n for n in names if fnmatch.fnmatchcase(n, pat)]
-        sel += [h for h in hits if h not in sel]
-    return sel
+def _unique(names: list[str]) -> list[str]:
+    return list(dict.fromkeys(names))
 
 
 class Simulator:
@@ -105,52 +83,49 @@ class Simulator:
         self.exp = exp
         self.blocks: list[tuple[str, SampledBlock]] = [
             (n, b) for n, b in compiled.flat.blocks.items()]  # type: ignore[attr-defined]
-        wanted = select_outputs(dae.names, exp.outputs)
-        #: the signals of the Result: the selection; what the blocks and events read
-        #: besides is computed (out_names) but not kept
-        self.selected = list(wanted)
-        for _, b in self.blocks:
-            for k in b.port_decls():
-                n = f"{b.name}.{k}"
-                for cand in (n, f"{n}[1]"):
-                    if cand in dae.names:
-                        base = n if cand == n else None
-                        names = [cand] if base else [m for m in dae.names
-                                                     if m.startswith(n + "[")]
-                        wanted += [m for m in names if m not in wanted]
-        if exp.domain == "crank" and exp.crank not in wanted:
-            wanted.append(exp.crank)  # type: ignore[arg-type]
-            self.selected.append(exp.crank)  # type: ignore[arg-type]
-        self._setup_events()
-        for comp, ev, _ in self.events:
-            for n in ev.needs:
-                full = f"{comp.name}.{n}"
-                names = [full] if full in dae.names else [m for m in dae.names
-                                                          if m.startswith(full + "[")]
-                wanted += [m for m in names if m not in wanted]
-        self.out_names = wanted
-        self._event_indices()
+        self.d_index = {n: i for i, n in enumerate(dae.d)}
         self._x_index = {n: i for i, n in enumerate(dae.x)}
+        #: the signals of the Result
+        self.selected = select_outputs(dae.names, exp.outputs)
+        if exp.domain == "crank" and exp.crank not in self.selected:
+            self.selected.append(exp.crank)  # type: ignore[arg-type]
+        self.out_names = self.selected
+        self.events = CrankEvents(compiled.components, exp.domain)
+        self._blocks = Blocks(self.blocks, compiled.flat, self.d_index)
+        #: what the blocks and events read during the run (computed on every segment)
+        self.run_names = _unique(self._blocks.input_names(dae.names)
+                                 + self.events.needed(dae.names)
+                                 + ([exp.crank] if exp.domain == "crank" else []))
+        self.events.index(self.run_names)
+        self._blocks.index(self.run_names)
         t0 = _time.perf_counter()
-        f, out, key = segment_functions(dae, wanted, exp.domain, exp.crank)
+        seg = segment_functions(dae, exp.domain, exp.crank)
+        outs = [output_function(dae, self.run_names, "cdasys_out_run"),
+                output_function(dae, self.selected, "cdasys_out_all")]
         self.build_time = _time.perf_counter() - t0
+        #: size of the right-hand side (instructions of the function the Newton
+        #: iteration evaluates) and of the accounting integrals
+        self.rhs_operations = int(seg.dyn.n_instructions())
+        self.quad_operations = int(seg.quad.n_instructions())
         self.cached = None
         self.compile_time = 0.0
+        f = seg.f
         if exp.compiled:
             t0 = _time.perf_counter()
-            self.rhs_operations = int(f.n_instructions())
-            f, out, self.cached = compile_functions(f, out, key)
+            f, outs, self.cached = compile_functions(seg, outs)
             self.compile_time = _time.perf_counter() - t0
-        #: size of the compiled right-hand side (instructions of the DAE function)
-        self.rhs_operations = int(f.n_instructions()) if not exp.compiled else 0
-        self.f, self.out, self.key = f, out, key
-        from .dae import split_quadratures
+        self.f, self.key = f, seg.key
+        self.out = outs[1]
+        threads = max(1, min(2, os.cpu_count() or 1))
+        self.out_run = OutputEvaluator(outs[0])
+        self.out_all = OutputEvaluator(outs[1], threads=threads)
         self.dyn, self.quad = split_quadratures(
             dae, exp.crank if exp.domain == "crank" else None)
         self._integrators: dict[tuple[float, ...], ca.Function] = {}
         #: extra options of the CasADi integrator (e.g. {"linear_solver": "csparse"})
         self.integrator_options: dict[str, Any] = {}
-        self._out_maps: dict[int, ca.Function] = {}
+        #: a peer integrator (benchmarks: scipy on the same functions), or None
+        self.peer: Any = None
         self.run_time = 0.0
         self.split: dict[str, float] = {}
         #: integrator statistics summed over the run's segments (CVODES/IDAS counters)
@@ -160,7 +135,7 @@ class Simulator:
         if self.plugin == "cvodes" and not dae.is_ode:
             raise ValueError("the model has algebraic loops left as algebraic variables "
                              f"({', '.join(dae.z[:4])}): use solver idas or auto")
-        self.d_index = {n: i for i, n in enumerate(dae.d)}
+        self._interrupts: Any = None
 
     # -- integrators ----------------------------------------------------------------
     def integrator(self, grid: np.ndarray) -> ca.Function:
@@ -169,64 +144,47 @@ class Simulator:
         if I is None:
             opts: dict[str, Any] = {"reltol": self.exp.rtol, "abstol": self.exp.atol,
                                     "max_num_steps": self.exp.max_num_steps,
-                                    # accounts (quadratures) accurate like the states
-                                    "quad_err_con": True,
-                                    **self.integrator_options}
+                                    "quad_err_con": bool(self.exp.quad_error_control),
+                                    **INTEGRATOR_DEFAULTS, **self.integrator_options}
             if self.plugin == "idas":
                 opts["calc_ic"] = True
+                opts.pop("nonlin_conv_coeff", None)
             I = ca.integrator("segment", self.plugin, self.f, 0.0, list(grid[1:]), opts)
             if len(self._integrators) > 64:
                 self._integrators.pop(next(iter(self._integrators)))
             self._integrators[key] = I
         return I
 
-    def out_map(self, n: int) -> ca.Function:
-        m = self._out_maps.get(n)
-        if m is None:
-            # called numerically, a Map of an external function is about 8x slower than
-            # the same Map inside an MX Function (measured: 510 ms against 64 ms for
-            # 1440 points of the CDA model): wrap it
-            ins = [ca.MX.sym(self.out.name_in(i), self.out.sparsity_in(i).size1(),
-                             n if i in (0, 1, 4) else 1) for i in range(self.out.n_in())]
-            m = ca.Function(f"out_map{n}", ins, [self.out.map(n)(*ins)])
-            self._out_maps[n] = m
-        return m
+    def interrupted(self) -> bool:
+        return self._interrupts is not None and bool(self._interrupts.hit)
 
     # -- the run --------------------------------------------------------------------
-    def run(self, on_segment: Callable[[float], None] | None = None) -> Result:
-        """Integrate from start to stop; blocks and events between segments. The wall
+    def run(self, on_segment: Callable[[float], None] | None = None,
+            start: dict[str, Any] | None = None) -> Result:
+        """Integrate from start to stop; blocks and events between segments. `start`: a
+        `final_state` of an earlier run to continue from (its blocks restart). The wall
         time of the run (without building and compiling) is kept in `run_time`."""
         t_wall = _time.perf_counter()
         self.split = {"integration": 0.0, "outputs": 0.0, "sampled blocks": 0.0}
+        self._blocks.time = 0.0
         self.solver_stats = dict.fromkeys(SOLVER_STATS, 0)
         self.last_time = self.exp.start_time
         log.info("integration: %s, %d states, %d outputs", self.plugin, len(self.dae.x),
-                 len(self.out_names))
+                 len(self.selected))
         try:
             with watch_interrupts() as self._interrupts:
-                return self._run(on_segment)
+                return self._run(on_segment, start)
         finally:
             self.run_time = _time.perf_counter() - t_wall
+            self.split["sampled blocks"] = self._blocks.time
             self.split["events and Python"] = self.run_time - sum(self.split.values())
 
-    def _run(self, on_segment: Callable[[float], None] | None = None) -> Result:
-        dae, exp = self.dae, self.exp
-        crank = exp.domain == "crank"
-        nx_ = len(dae.x)
-        p = dae.p0.copy()
-        d = dae.d0.copy()
-        x = (dae.x0 / dae.x_nom).copy() if nx_ else np.zeros(1)
-        z = (dae.z0 / dae.z_nom).copy() if len(dae.z) else np.zeros(0)
-        if crank:
-            k = dae.x.index(exp.crank)  # type: ignore[arg-type]
-            s0 = float(dae.x0[k])
-            s_end = float(exp.stop_angle)  # type: ignore[arg-type]
-            x = np.concatenate([x, [exp.start_time]])
-            step_out = exp.output_angle or math.radians(1.0)
-        else:
-            s0, s_end = exp.start_time, float(exp.stop_time)  # type: ignore[arg-type]
-            step_out = exp.output_interval or (s_end - s0) / 500.0
-        # sample instants of the blocks
+    def _schedule(self, s0: float, s_end: float, crank: bool
+                  ) -> tuple[dict[float, list[int]], list[float], float]:
+        """Sample instants of the blocks, the fixed segment ends, the output step."""
+        exp = self.exp
+        step_out = (exp.output_angle or math.radians(1.0)) if crank else (
+            exp.output_interval or (s_end - s0) / 500.0)
         instants: dict[float, list[int]] = {}
         for bi, (_, b) in enumerate(self.blocks):
             if (b.clock_domain == "crank") != crank:
@@ -244,45 +202,58 @@ class Simulator:
                 instants.setdefault(round(off + kk * per, 12), []).append(bi)
                 kk += 1
         # known jumps of sources (a step's start time): segment ends, no block call
-        events: set[float] = set()
+        jumps: set[float] = set()
         if not crank:
             for comp in self.c.components.values():
-                events.update(round(float(te), 12) for te in comp.time_events())
-        fixed = sorted(s_ for s_ in set(instants) | events if s0 < s_ < s_end)
+                jumps.update(round(float(te), 12) for te in comp.time_events())
+        fixed = sorted(s_ for s_ in set(instants) | jumps if s0 < s_ < s_end)
         fixed.append(s_end)
-        self.step_out = step_out
-        self.s0 = s0
+        return instants, fixed, step_out
+
+    def _run(self, on_segment: Callable[[float], None] | None,
+             start: dict[str, Any] | None) -> Result:
+        dae, exp = self.dae, self.exp
+        crank = exp.domain == "crank"
+        nx_ = len(dae.x)
+        p = dae.p0.copy()
+        if start is not None:
+            x, z, d = (np.array(start[k], dtype=float) for k in ("x", "z", "d"))
+            s0, t_cur = float(start["s"]), float(start["t"])
+        else:
+            d = dae.d0.copy()
+            x = (dae.x0 / dae.x_nom).copy() if nx_ else np.zeros(1)
+            z = (dae.z0 / dae.z_nom).copy() if len(dae.z) else np.zeros(0)
+            t_cur = exp.start_time
+            s0 = float(dae.x0[dae.x.index(exp.crank)]) if crank else exp.start_time
+            if crank:
+                x = np.concatenate([x, [exp.start_time]])
+        if crank:
+            s_end = float(exp.stop_angle) if start is None else \
+                s0 + float(exp.stop_angle) - float(dae.x0[dae.x.index(exp.crank)])
+        else:
+            s_end = float(exp.stop_time)  # type: ignore[arg-type]
+        instants, fixed, step_out = self._schedule(s0, s_end, crank)
+        self.step_out, self.s0 = step_out, s0
         self.stopped_by: str | None = None
-        p_out = np.concatenate([p, dae.x_nom, dae.z_nom])
-        res_res: list[np.ndarray] = []
-        res_s: list[np.ndarray] = []
-        res_t: list[np.ndarray] = []
+        self._p_out = np.concatenate([p, dae.x_nom, dae.z_nom])
         state = {"x": x, "z": z, "d": d}
-        last_sample = {bi: 0 for bi in range(len(self.blocks))}
+        #: the run's segments: angles (or times), times, states, algebraics, held values,
+        #: run-time outputs at their output points
+        self._segs: list[dict[str, np.ndarray]] = []
+        last = dict.fromkeys(range(len(self.blocks)), 0)
         prog = Progress(s_end - s0, "integration", exp.progress, crank)
         for _, blk in self.blocks:
             blk.reset()
-
-        def outputs_at(xs: np.ndarray, zs: np.ndarray, ts: np.ndarray, dd: np.ndarray
-                       ) -> np.ndarray:
-            t_o = _time.perf_counter()
-            n = xs.shape[1]
-            m = self.out_map(n)
-            v = m(xs[:nx_], zs if len(dae.z) else np.zeros((0, n)), p_out, dd, ts).full()
-            self.split["outputs"] += _time.perf_counter() - t_o
-            return v
-
-        if len(dae.z):
-            state["z"] = self._consistent_algebraics(x, z, p, d, s0, exp.start_time)
-        t_first = np.array([exp.start_time])
-        v0 = outputs_at(state["x"].reshape(-1, 1), state["z"].reshape(-1, 1), t_first, d)
-        res_res.append(v0)
-        res_s.append(np.array([s0]))
-        res_t.append(t_first)
-        cur, t_cur = s0, exp.start_time
-        vals = v0[:, -1]
-        self._call_blocks(instants.get(round(s0, 12), []), s0, t_cur, vals, res_res, res_s,
-                          res_t, last_sample, state)
+        if len(dae.z) and start is None:
+            state["z"] = self._consistent_algebraics(x, z, p, d, s0, t_cur)
+        self._store(np.array([s0]), np.array([t_cur]), state["x"].reshape(-1, 1),
+                    state["z"].reshape(-1, 1), state["d"].copy())
+        cur = s0
+        vals = self._segs[-1]["run"][:, -1]
+        self._blocks.call(instants.get(round(s0, 12), []), s0, t_cur, vals,
+                          lambda bi: self._history(bi, last), crank, state["d"])
+        for bi in instants.get(round(s0, 12), []):
+            last[bi] = 0
         fi = 0
         try:
             while cur < s_end - 1e-12 * max(1.0, abs(s_end)):
@@ -291,7 +262,7 @@ class Simulator:
                 b = fixed[fi]
                 due: list[int] = []
                 if self.events:
-                    nxt = self._next_events(cur, vals)
+                    nxt = self.events.upcoming(cur, vals, s0, step_out)
                     if nxt and nxt[0][0] < b - 1e-9 * step_out:
                         b = nxt[0][0]
                     due = [j for a, j in nxt if abs(a - b) < 1e-9 * step_out]
@@ -301,21 +272,24 @@ class Simulator:
                 pts = pts[(pts > cur + 1e-9 * step_out) & (pts < b - 1e-9 * step_out)]
                 grid = np.concatenate([[0.0], (pts - cur) / (b - cur), [1.0]])
                 extra = [b - cur, 0.0] if crank else [cur, b - cur]
+                d_seg = state["d"].copy()
                 xs, zs = self._integrate(grid, state, p, extra, cur, b, t_cur)
                 ts = xs[-1] if crank else cur + grid[1:] * (b - cur)
-                outv = outputs_at(xs, zs, ts, state["d"])
-                res_res.append(outv)
-                res_s.append(cur + grid[1:] * (b - cur))
-                res_t.append(np.asarray(ts).ravel())
+                self._store(cur + grid[1:] * (b - cur), np.asarray(ts).ravel(), xs, zs,
+                            d_seg)
                 state["x"] = xs[:, -1].copy()
                 state["z"] = zs[:, -1].copy() if len(dae.z) else state["z"]
                 t_cur = float(np.ravel(ts)[-1])
                 cur = b
-                vals = outv[:, -1]
+                vals = self._segs[-1]["run"][:, -1]
                 if due:
                     self._apply_events(due, vals, state, t_cur, cur)
-                self._call_blocks(instants.get(round(b, 12), []), b, t_cur, vals,
-                                  res_res, res_s, res_t, last_sample, state)
+                which = instants.get(round(b, 12), [])
+                if which:
+                    self._blocks.call(which, b, t_cur, vals,
+                                      lambda bi: self._history(bi, last), crank, state["d"])
+                    for bi in which:
+                        last[bi] = len(self._segs) - 1
                 prog.update(cur - s0, self.blocks)
                 stops = [(n, blk.stop_request) for n, blk in self.blocks if blk.stop_request]
                 if stops:
@@ -328,24 +302,44 @@ class Simulator:
             prog.close()
             for s_p, xs_p, zs_p in err.partial:  # integrated by the bisection
                 ts_p = xs_p[-1] if crank else s_p
-                res_res.append(outputs_at(xs_p, zs_p, ts_p, state["d"]))
-                res_s.append(s_p)
-                res_t.append(np.asarray(ts_p).ravel())
-            err.result = self._result(res_res, res_s, res_t, failed=str(err))
+                self._store(s_p, np.asarray(ts_p).ravel(), xs_p, zs_p, state["d"].copy(),
+                            run=False)
+            err.result = self._result(failed=str(err))
             raise
         except KeyboardInterrupt:
             prog.close()
-            where = self._where(float(res_t[-1][-1]), float(res_s[-1][-1]))
+            where = self._where(float(self._segs[-1]["t"][-1]),
+                                float(self._segs[-1]["s"][-1]))
             raise SimulationInterrupted(
                 f"interrupted by the user (Ctrl-C); results up to {where}",
-                self._result(res_res, res_s, res_t, failed="interrupted")) from None
+                self._result(failed="interrupted")) from None
         prog.close(cur - s0)
         #: the state where the run ended, after the events and blocks of that instant
         #: (scaled states x/x_nom with time last in the crank domain, algebraics, held
         #: values, independent variable, time): to continue from, or to differentiate
         self.final_state = {"x": state["x"].copy(), "z": state["z"].copy(),
                             "d": state["d"].copy(), "s": cur, "t": t_cur}
-        return self._result(res_res, res_s, res_t)
+        return self._result()
+
+    def _store(self, s: np.ndarray, t: np.ndarray, xs: np.ndarray, zs: np.ndarray,
+               d: np.ndarray, run: bool = True) -> None:
+        seg = {"s": s, "t": t, "x": xs, "z": zs, "d": d}
+        if run:
+            t_o = _time.perf_counter()
+            seg["run"] = self.out_run(xs[:len(self.dae.x)], zs, self._p_out, d, t)
+            self.split["outputs"] += _time.perf_counter() - t_o
+        self._segs.append(seg)
+
+    def _history(self, bi: int, last: dict[int, int]
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Angles (or times), times and run-time outputs since block bi's last sample."""
+        li = last[bi]
+        segs = self._segs
+        S = np.concatenate([segs[li]["s"][-1:]] + [g["s"] for g in segs[li + 1:]])
+        Tm = np.concatenate([segs[li]["t"][-1:]] + [g["t"] for g in segs[li + 1:]])
+        A = np.concatenate([segs[li]["run"][:, -1:]] + [g["run"] for g in segs[li + 1:]],
+                           axis=1)
+        return S, Tm, A
 
     def _where(self, t: float, s: float) -> str:
         w = f"t = {t:.6g} s"
@@ -353,77 +347,24 @@ class Simulator:
             w += f", crank angle = {math.degrees(s):.2f} deg"
         return w
 
-    # -- component events (crank domain) ----------------------------------------------
-    def _setup_events(self) -> None:
-        self.events: list[tuple[Any, Any, dict[str, Any]]] = []
-        for path, comp in self.c.components.items():
-            for ev in comp.crank_events():
-                if self.exp.domain != "crank":
-                    raise ValueError(f"{path} has crank-angle events ({ev.name}): run it "
-                                     "with experiment.domain: crank")
-                self.events.append((comp, ev, {}))
-        return None
-
-    def _event_indices(self) -> None:
-        """Map each event's needed names and the states it sets to indices."""
-        idx = {n: i for i, n in enumerate(self.out_names)}
-        for comp, ev, need_idx in self.events:
-            for n in ev.needs:
-                full = f"{comp.name}.{n}"
-                names = [full] if full in idx else [m for m in self.out_names
-                                                    if m.startswith(full + "[")]
-                if not names:
-                    raise ValueError(f"event {ev.name} of {comp.name} reads '{n}', which "
-                                     "is not a variable of the model")
-                need_idx[n] = idx[names[0]] if len(names) == 1 else [idx[m] for m in names]
-
-    def _values(self, need_idx: dict[str, Any], vals: np.ndarray) -> dict[str, Any]:
-        return {n: (float(vals[i]) if isinstance(i, int) else vals[i].copy())
-                for n, i in need_idx.items()}
-
-    def _next_events(self, cur: float, vals: np.ndarray) -> list[tuple[float, int]]:
-        """(angle, event index) of each event's next occurrence after `cur`, on the grid."""
-        out = []
-        h = self.step_out
-        for j, (_comp, ev, need_idx) in enumerate(self.events):
-            a = float(ev.angle(self._values(need_idx, vals)))
-            per = ev.period
-            k = math.floor((cur - a) / per) + 1
-            cand = a + k * per
-            q = self.s0 + h * round((cand - self.s0) / h)
-            if q <= cur + 1e-9 * h:
-                q = self.s0 + h * round((cand + per - self.s0) / h)
-            out.append((q, j))
-        out.sort()
-        return out
-
     def _apply_events(self, due: list[int], vals: np.ndarray, state: dict[str, np.ndarray],
                       t: float, s: float) -> None:
         dae = self.dae
-        for j in due:
-            comp, ev, need_idx = self.events[j]
-            new: dict[str, float] = {}
-            try:
-                acts = ev.action(self._values(need_idx, vals)) or {}
-            except ValueError as exc:
-                raise SimulationError(f"simulation stopped at {self._where(t, s)}, event "
-                                      f"{ev.name} of {comp.name}: {exc}") from None
-            for n, v in acts.items():
-                if np.ndim(v) > 0:      # an array variable: its elements n[1], n[2], ...
-                    new.update({f"{n}[{k_ + 1}]": float(vk)
-                                for k_, vk in enumerate(np.ravel(v))})
-                else:
-                    new[n] = v
-            for n, v in new.items():
-                full = f"{comp.name}.{n}"
-                if full in self._x_index:
-                    k = self._x_index[full]
-                    state["x"][k] = float(v) / dae.x_nom[k]
-                elif full in self.d_index and self.c.flat.vars[full].kind == "held":
-                    state["d"][self.d_index[full]] = float(v)
-                else:
-                    raise ValueError(f"event {ev.name} of {comp.name} sets '{n}', which is "
-                                     "neither a state nor a held value of the model")
+        try:
+            sets = self.events.apply(due, vals)
+        except EventError as exc:
+            raise SimulationError(f"simulation stopped at {self._where(t, s)}, "
+                                  f"{exc}") from None
+        for comp, n, v in sets:
+            full = f"{comp.name}.{n}"
+            if full in self._x_index:
+                k = self._x_index[full]
+                state["x"][k] = v / dae.x_nom[k]
+            elif full in self.d_index and self.c.flat.vars[full].kind == "held":
+                state["d"][self.d_index[full]] = v
+            else:
+                raise ValueError(f"an event of {comp.name} sets '{n}', which is neither a "
+                                 "state nor a held value of the model")
 
     def _consistent_algebraics(self, x: np.ndarray, z: np.ndarray, p: np.ndarray,
                                d: np.ndarray, s0: float, t0: float) -> np.ndarray:
@@ -450,28 +391,58 @@ class Simulator:
             "components start values nearer the solution)",
             None) from None
 
+    def _call(self, I: ca.Function, x0: np.ndarray, z0: np.ndarray, pp: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One integrator call with numpy arrays in place: (xf, qf, zf) as rows x points."""
+        n = I.sparsity_out(I.index_out("xf")).size2()
+        nxd = I.sparsity_out(I.index_out("xf")).size1()
+        nq = I.sparsity_out(I.index_out("qf")).size1()
+        nz = I.sparsity_out(I.index_out("zf")).size1()
+        xf, qf, zf = np.empty(nxd * n), np.empty(nq * n), np.empty(nz * n)
+        buf, ev = I.buffer()
+        args = {"x0": x0, "z0": z0, "p": pp}
+        for k, a in args.items():
+            i = I.index_in(k)
+            need = I.sparsity_in(i).nnz()
+            a = np.ascontiguousarray(a, dtype=float)
+            if a.size != need:          # a model without dynamic states: a dummy state
+                a = np.zeros(need)
+            args[k] = a
+            buf.set_arg(i, memoryview(a))
+        for k, a in (("xf", xf), ("qf", qf), ("zf", zf)):
+            buf.set_res(I.index_out(k), memoryview(a))
+        ev()
+        if buf.ret() != 0:
+            I(x0=x0, z0=z0, p=pp)          # raises the integrator's own message
+            raise RuntimeError("integrator failure")
+        st = buf.stats()
+        for k_ in SOLVER_STATS:
+            self.solver_stats[k_] += int(st.get(k_, 0))
+        return xf.reshape(n, nxd).T, qf.reshape(n, nq).T, zf.reshape(n, nz).T
+
     def _integrate(self, grid: np.ndarray, state: dict[str, np.ndarray], p: np.ndarray,
                    extra: list[float], cur: float, b: float, t_cur: float
                    ) -> tuple[np.ndarray, np.ndarray]:
-        I = self.integrator(grid)
         pp = np.concatenate([p, state["d"], extra, self.dae.x_nom, self.dae.z_nom])
         t_i = _time.perf_counter()
         try:
             with quiet_solver():
-                r = I(x0=self._dyn_part(state["x"]), z0=state["z"], p=pp)
+                if self.peer is not None:
+                    xd, qf, zf = self.peer.integrate(grid, self._dyn_part(state["x"]),
+                                                     state["z"], pp)
+                else:
+                    I = self.integrator(grid)
+                    xd, qf, zf = self._call(I, self._dyn_part(state["x"]), state["z"], pp)
         except RuntimeError as exc:
-            if getattr(self, "_interrupts", None) is not None and self._interrupts.hit:
+            if self.interrupted():
                 raise KeyboardInterrupt from None   # Ctrl-C, not a solver failure
-            raise self._failure(state, p, cur, b, t_cur, exc) from None
+            raise failure.locate(self, state, p, cur, b, t_cur, exc) from None
         self.split["integration"] += _time.perf_counter() - t_i
-        st = I.stats()
-        for k_ in SOLVER_STATS:
-            self.solver_stats[k_] += int(st.get(k_, 0))
-        xs = self._full_states(state["x"], r)
-        zs = (r["zf"].full().reshape(len(state["z"]), -1) if len(state["z"])
-              else np.zeros((0, xs.shape[1])))
+        xs = self._full_states(state["x"], xd, qf)
+        zs = zf if len(state["z"]) else np.zeros((0, xs.shape[1]))
         if not np.all(np.isfinite(xs)):
-            raise self._failure(state, p, cur, b, t_cur, RuntimeError("non-finite state"))
+            raise failure.locate(self, state, p, cur, b, t_cur,
+                                 RuntimeError("non-finite state"))
         return xs, zs
 
     def _dyn_part(self, xfull: np.ndarray) -> np.ndarray:
@@ -481,11 +452,10 @@ class Simulator:
             return xfull
         return np.concatenate([xfull[self.dyn], xfull[nx:]])
 
-    def _full_states(self, xfull: np.ndarray, r: dict[str, Any]) -> np.ndarray:
-        """All states at the grid points from an integrator result: dynamic states and
-        time from xf, quadratures as their start value plus qf."""
+    def _full_states(self, xfull: np.ndarray, xd: np.ndarray, qf: np.ndarray) -> np.ndarray:
+        """All states at the grid points: dynamic states and time from xd, quadratures
+        as their start value plus qf."""
         nx, nd = len(self.dae.x), len(self.dyn)
-        xd = r["xf"].full()
         n = xd.shape[1] if xd.ndim == 2 else 1
         xd = xd.reshape(-1, n)
         if nx == 0:
@@ -494,162 +464,25 @@ class Simulator:
         xs[self.dyn] = xd[:nd]
         xs[nx:] = xd[nd:]
         if self.quad:
-            qf = r["qf"].full().reshape(len(self.quad), n)
-            xs[self.quad] = xfull[self.quad][:, None] + qf
+            xs[self.quad] = xfull[self.quad][:, None] + qf.reshape(len(self.quad), n)
         return xs
 
-    def _failure(self, state: dict[str, np.ndarray], p: np.ndarray, cur: float, b: float,
-                 t_cur: float, exc: Exception) -> SimulationError:
-        """Find where in (cur, b) the integration fails, by bisection, and name it."""
-        dae, crank = self.dae, self.exp.domain == "crank"
-        lo, hi = cur, b
-        x, z = state["x"].copy(), state["z"].copy()
-        t_lo = t_cur
-        kept: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-        for _ in range(10):
-            mid = 0.5 * (lo + hi)
-            # the output points in (lo, mid) are integrated too, and kept
-            h = self.step_out
-            k = np.arange(math.floor((lo - self.s0) / h + 1e-9) + 1,
-                          math.ceil((mid - self.s0) / h - 1e-9))
-            pts = self.s0 + h * k
-            pts = pts[(pts > lo + 1e-9 * h) & (pts < mid - 1e-9 * h)]
-            I = self.integrator(np.concatenate([[0.0], (pts - lo) / (mid - lo), [1.0]]))
-            extra = [mid - lo, 0.0] if crank else [lo, mid - lo]
-            try:
-                with quiet_solver():
-                    r = I(x0=self._dyn_part(x), z0=z, p=np.concatenate(
-                        [p, state["d"], extra, dae.x_nom, dae.z_nom]))
-                xs = self._full_states(x, r)
-                if not np.all(np.isfinite(xs)):
-                    raise RuntimeError("non-finite")
-                zs = r["zf"].full().reshape(len(z), -1) if len(z) else \
-                    np.zeros((0, xs.shape[1]))
-                if len(pts):
-                    kept.append((pts, xs[:, :-1], zs[:, :-1]))
-                x, z = xs[:, -1], zs[:, -1] if len(z) else z
-                t_lo = float(x[-1]) if crank else mid
-                lo = mid
-            except RuntimeError:
-                if getattr(self, "_interrupts", None) is not None and self._interrupts.hit:
-                    raise KeyboardInterrupt from None
-                hi = mid
-        where = f"t = {t_lo:.6g} s"
-        if crank:
-            where += f", crank angle = {math.degrees(lo):.2f} deg"
-        else:
-            ang = self._angle_of(x)
-            if ang is not None:
-                where += f", crank angle = {ang:.2f} deg"
-        culprit = self._culprit(x, z, p, state["d"], t_lo, lo, hi)
-        msg = str(exc).strip().splitlines()
-        reason = next((m for m in reversed(msg) if "CV_" in m or "IDA_" in m or "error" in
-                       m.lower()), msg[-1] if msg else "integrator failure")
-        err = SimulationError(f"simulation failed at {where}: {reason.strip()[:200]}"
-                              + (f"; {culprit}" if culprit else ""))
-        err.partial = kept
-        return err
-
-    def _angle_of(self, x: np.ndarray) -> float | None:
-        if self.exp.crank and self.exp.crank in self.dae.x:
-            k = self.dae.x.index(self.exp.crank)
-            return math.degrees(float(x[k] * self.dae.x_nom[k]))
-        return None
-
-    def _culprit(self, x: np.ndarray, z: np.ndarray, p: np.ndarray, d: np.ndarray,
-                 t: float, lo: float, hi: float) -> str:
-        dae = self.dae
-        try:
-            extra = [hi - lo, 0.0] if self.exp.domain == "crank" else [lo, hi - lo]
-            r = self.f(0.0, self._dyn_part(x), z,
-                       np.concatenate([p, d, extra, dae.x_nom, dae.z_nom]), [])
-            dx = np.zeros(len(dae.x))
-            dx[self.dyn] = np.array(r[0]).ravel()[:len(self.dyn)]
-            if self.quad:
-                dx[self.quad] = np.array(r[2]).ravel()
-            xs = x[:len(dae.x)] * dae.x_nom
-        except RuntimeError:
-            return ""
-        bad = [i for i in range(len(dx)) if not np.isfinite(dx[i])]
-        if bad:
-            n = dae.x[bad[0]]
-            comp = n.rsplit(".", 1)[0]
-            return f"the derivative of {n} is not finite (component {comp})"
-        if len(dx):
-            i = int(np.argmax(np.abs(dx)))
-            n = dae.x[i]
-            comp = n.rsplit(".", 1)[0]
-            return (f"fastest-changing state {n} = {xs[i]:.6g} {dae.units.get(n, '')} "
-                    f"(component {comp})")
-        return ""
-
-    def _call_blocks(self, which: list[int], s: float, t: float, vals: np.ndarray,
-                     res_res: list[np.ndarray], res_s: list[np.ndarray],
-                     res_t: list[np.ndarray], last: dict[int, int],
-                     state: dict[str, np.ndarray]) -> None:
-        if not which:
-            return
-        idx = {n: i for i, n in enumerate(self.out_names)}
-        crank = self.exp.domain == "crank"
-        for bi in which:
-            name, blk = self.blocks[bi]
-            inputs: dict[str, Any] = {}
-            buffers: dict[str, np.ndarray] = {}
-            li = last[bi]  # the chunk that ends at this block's previous sample
-            S = np.concatenate([res_s[li][-1:]] + res_s[li + 1:])
-            Tm = np.concatenate([res_t[li][-1:]] + res_t[li + 1:])
-            A = np.concatenate([res_res[li][:, -1:]] + res_res[li + 1:], axis=1)
-            buffers["t"] = Tm
-            if crank:
-                buffers["angle"] = S
-            for k, decl in blk.port_decls().items():
-                if decl.kind != "real input":
-                    continue
-                pn = f"{name}.{k}"
-                names = [pn] if pn in idx else [m for m in self.out_names
-                                               if m.startswith(pn + "[")]
-                if not names:
-                    continue
-                rows = [idx[m] for m in names]
-                inputs[k] = float(vals[rows[0]]) if len(rows) == 1 else vals[rows].copy()
-                buffers[k] = A[rows[0]] if len(rows) == 1 else A[rows]
-            blk.now = {"t": t, "angle": s if crank else None}  # type: ignore[attr-defined]
-            t_b = _time.perf_counter()
-            outs = blk.update(t, inputs, buffers) or {}
-            self.split["sampled blocks"] += _time.perf_counter() - t_b
-            for k, v in outs.items():
-                decl = blk.declarations.get(k)
-                pn = f"{name}.{k}"
-                if isinstance(decl, TableOutput):
-                    targets = self.c.flat.tables.get(pn, [])
-                    arr = np.ravel(np.asarray(v, dtype=float))
-                    n_t = len(targets)
-                    if n_t and len(arr) * (n_t // max(len(arr), 1)) != n_t:
-                        raise ValueError(f"{pn}: table of {len(arr)} values for inputs of "
-                                         f"{n_t}")
-                    for j, tn in enumerate(targets):
-                        state["d"][self.d_index[tn]] = arr[j % len(arr)]
-                    continue
-                names = self.c.flat.discrete.get(pn)
-                if names is None:
-                    raise ValueError(f"sampled block {name} returned '{k}', which is not "
-                                     "one of its outputs")
-                arr = np.ravel(np.asarray(v, dtype=float))
-                for j, n in enumerate(names):
-                    state["d"][self.d_index[n]] = arr[min(j, len(arr) - 1)]
-            last[bi] = len(res_res) - 1
-
-    def _result(self, res_res: list[np.ndarray], res_s: list[np.ndarray],
-                res_t: list[np.ndarray], failed: str | None = None) -> Result:
-        A = np.concatenate(res_res, axis=1)
-        S = np.concatenate(res_s)
-        T = np.concatenate(res_t)
-        keep = set(self.selected)
-        signals = {n: A[i] for i, n in enumerate(self.out_names) if n in keep}
+    def _result(self, failed: str | None = None) -> Result:
+        """The selected signals on all output points, computed from the stored states
+        (one compiled call per segment)."""
+        t_o = _time.perf_counter()
+        nx = len(self.dae.x)
+        chunks = [self.out_all(g["x"][:nx] if nx else g["x"][:0], g["z"], self._p_out,
+                               g["d"], g["t"]) for g in self._segs]
+        A = np.concatenate(chunks, axis=1) if chunks else np.zeros((len(self.selected), 0))
+        S = np.concatenate([g["s"] for g in self._segs])
+        T = np.concatenate([g["t"] for g in self._segs])
+        self.split["outputs"] += _time.perf_counter() - t_o
+        signals = {n: A[i] for i, n in enumerate(self.selected)}
         units = {n: self.dae.units.get(n, "1") for n in signals}
         angle = S if self.exp.domain == "crank" else None
-        if angle is None and self.exp.crank and self.exp.crank in self.out_names:
-            angle = A[self.out_names.index(self.exp.crank)]
+        if angle is None and self.exp.crank and self.exp.crank in signals:
+            angle = signals[self.exp.crank]
         return Result(time=T, signals=signals, units=units, angle=angle,
                       descriptions={n: self.dae.descriptions.get(n, "")
                                     for n in signals}, failed=failed)
@@ -657,3 +490,7 @@ class Simulator:
 
 def simulate(compiled: Compiled, exp: Experiment) -> Result:
     return Simulator(compiled, exp).run()
+
+
+__all__ = ["Simulator", "SimulationError", "SimulationInterrupted", "Experiment",
+           "select_outputs", "simulate", "SOLVER_STATS"]

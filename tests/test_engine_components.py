@@ -141,20 +141,31 @@ def test_laminar_flame_speed_is_metghalchi_keck(phi, T, p):
 
 
 def test_flame_sphere_geometry():
+    """The flame's clipped sphere against the exact geometry of a sphere in a cylinder
+    (the contacts are smoothed over 1 % of the bore radius: within 1e-4 relative)."""
     a, h = 0.036, 0.01
+
+    def exact_volume(R):           # hemisphere, then cut by the piston, then the liner
+        zmax = min(R, h)
+        z1 = min(math.sqrt(max(R * R - a * a, 0.0)), zmax)
+        return math.pi * a * a * z1 + math.pi * (R * R * (zmax - z1) - (zmax ** 3 - z1 ** 3)
+                                                  / 3)
     # a small flame is a hemisphere
     R = 0.005
-    assert float(flame.sphere_volume(R, a, h)) == pytest.approx(2 / 3 * math.pi * R ** 3)
-    # a flame that fills the chamber: the cylinder volume, no front left
+    assert float(flame.sphere_volume(R, a, h)) == pytest.approx(2 / 3 * math.pi * R ** 3,
+                                                                rel=1e-12)
+    # a flame that fills the chamber: the cylinder volume, (almost) no front left
     Rf = math.sqrt(a * a + h * h)
-    assert float(flame.sphere_volume(Rf, a, h)) == pytest.approx(math.pi * a * a * h)
-    # (to within the 1 nm that keeps the square root regular: 1e-7 of the bore area)
-    assert float(flame.sphere_area(Rf, a, h)) == pytest.approx(0.0, abs=1e-7 * math.pi * a * a)
-    # area is dV/dR and the radius inverts the volume
-    for R in [0.003, 0.012, 0.03, 0.0368]:   # hemisphere, piston, piston + liner
-        dR = 1e-7
+    assert float(flame.sphere_volume(Rf, a, h)) == pytest.approx(math.pi * a * a * h,
+                                                                 rel=1e-4)
+    assert float(flame.sphere_area(Rf, a, h)) < 1e-2 * math.pi * a * a   # smoothing: 0.3 %
+    for R in [0.003, 0.0095, 0.0105, 0.012, 0.03, 0.0355, 0.0365, 0.0368]:
+        assert float(flame.sphere_volume(R, a, h)) == pytest.approx(exact_volume(R),
+                                                                    rel=1e-4)
+        # area is dV/dR (of the smoothed volume) and the radius inverts the volume
+        dR = 1e-8
         dV = (flame.sphere_volume(R + dR, a, h) - flame.sphere_volume(R - dR, a, h)) / (2 * dR)
-        assert float(flame.sphere_area(R, a, h)) == pytest.approx(float(dV), rel=1e-6)
+        assert float(flame.sphere_area(R, a, h)) == pytest.approx(float(dV), rel=1e-5)
         assert float(flame.flame_radius(flame.sphere_volume(R, a, h), a, h)) == \
             pytest.approx(R, rel=1e-6)
 

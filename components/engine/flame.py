@@ -21,12 +21,22 @@ liner (radius a = B/2) and the flat piston (at height h). Its enclosed volume an
 area, with z1 = min(sqrt(max(R^2 - a^2, 0)), zmax), zmax = min(R, h)::
 
     V(R, h) = pi a^2 z1 + pi (R^2 (zmax - z1) - (zmax^3 - z1^3)/3)
-    A(R, h) = dV/dR = 2 pi R (zmax - z1)
+    A(R, h) = dV/dR  (= 2 pi R (zmax - z1) away from the contacts)
+
+The min and max are smoothed (C2) over 1 % of the bore radius, and A is the exact
+derivative of the smoothed V: the front area changes without kinks where the flame
+touches the piston and the liner (a kink there made the integrator take ~70 extra steps
+per combustion), and the volume stays consistent with it for the radius inversion.
 """
 
 from __future__ import annotations
 
+from functools import cache
 from typing import Any
+
+import casadi as ca
+import numpy as np
+import pint
 
 from .. import fn
 from ..fluid.media import _k
@@ -77,26 +87,55 @@ def _unit_area(like: Any) -> Any:
     return _k(like, 1.0, "m^2")
 
 
-def _z(R: Any, a: Any, h: Any) -> tuple[Any, Any]:
-    zmax = fn.fmin(R, h)
-    # sqrt(max(R^2 - a^2, 0)), kept off the infinite slope of sqrt at 0: exact (0) while
-    # the flame is inside the liner, within eps = 1 nm beyond
-    eps2 = 1e-18 * _unit_area(a)
-    zs = fn.sqrt(fn.fmax(R * R - a * a, 0 * eps2) + eps2) - fn.sqrt(eps2)
-    z1 = fn.fmin(zs, zmax)
-    return zmax, z1
+#: smoothing length of the flame's contact with piston and liner, as a share of the bore
+#: radius (C2 junctions over 0.36 mm for a 72 mm bore)
+CONTACT_SMOOTHING = 0.01
+
+
+def _spos(u: Any, e: Any) -> Any:
+    """C2 smooth positive part: u for u >= e, 0 for u <= -e, polynomial between."""
+    y = ca.fmin(ca.fmax(u / e, -1.0), 1.0)
+    y2 = y * y
+    q = ca.if_else(ca.fabs(u) < e, e * (0.375 + y2 * (0.75 - 0.125 * y2)), ca.fabs(u))
+    return 0.5 * (u + q)
+
+
+@cache
+def _geometry() -> ca.Function:
+    """(R, a, h) -> (V, A): the clipped sphere's volume and its derivative dV/dR (the
+    front area), with the contacts smoothed (C2) over CONTACT_SMOOTHING a."""
+    R, a, h = ca.SX.sym("R"), ca.SX.sym("a"), ca.SX.sym("h")
+    e = CONTACT_SMOOTHING * a
+    zmax = R - _spos(R - h, e)                               # min(R, h), smoothed
+    # sqrt(max(R^2 - a^2, 0)): exactly 0 inside the liner, with a finite slope at contact
+    zs = ca.sqrt(_spos(R * R - a * a, 2.0 * a * e) + e * e) - e
+    z1 = zs - _spos(zs - zmax, e)                            # min(zs, zmax)
+    V = ca.pi * a * a * z1 + ca.pi * (R * R * (zmax - z1) - (zmax ** 3 - z1 ** 3) / 3.0)
+    return ca.Function("flame_geometry", [R, a, h], [V, ca.jacobian(V, R)])
+
+
+def _geom(R: Any, a: Any, h: Any, k: int) -> Any:
+    if fn.is_symbolic(R, a, h):
+        return _geometry()(R, a, h)[k]
+    if isinstance(R, pint.Quantity) or isinstance(a, pint.Quantity):
+        m = [x.to_base_units().magnitude if isinstance(x, pint.Quantity) else x
+             for x in (R, a, h)]
+        return _k(R, float(_geometry()(*m)[k]), "m^3" if k == 0 else "m^2")
+    Rb, ab, hb = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (R, a, h)))
+    if Rb.ndim == 0:
+        return float(_geometry()(float(Rb), float(ab), float(hb))[k])
+    g = _geometry().map(Rb.size)
+    return np.asarray(g(Rb.ravel(), ab.ravel(), hb.ravel())[k]).reshape(Rb.shape)
 
 
 def sphere_volume(R: Any, a: Any, h: Any) -> Any:
     """Volume of the flame sphere inside the chamber (radius a, height h)."""
-    zmax, z1 = _z(R, a, h)
-    return fn.pi * a * a * z1 + fn.pi * (R * R * (zmax - z1) - (zmax ** 3 - z1 ** 3) / 3.0)
+    return _geom(R, a, h, 0)
 
 
 def sphere_area(R: Any, a: Any, h: Any) -> Any:
-    """Area of the flame front inside the chamber."""
-    zmax, z1 = _z(R, a, h)
-    return 2.0 * fn.pi * R * (zmax - z1)
+    """Area of the flame front inside the chamber: dV/dR of the (smoothed) volume."""
+    return _geom(R, a, h, 1)
 
 
 def flame_radius(V_f: Any, a: Any, h: Any, iterations: int = 8) -> Any:

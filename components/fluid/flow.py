@@ -10,19 +10,19 @@ written as an incompressible root times an expansion factor::
 
 which equals the textbook form Cd A p_up / sqrt(R T_up) Psi(pr) for |p_a - p_b| >= dp_small
 exactly. Y -> 1 as pr -> 1 (the incompressible orifice), so the law is smooth through
-zero pressure difference, where the signed root is regularised the way
-Modelica.Fluid.Utilities.regRoot2 does it: exact outside |dp| < dp_small, and inside
-the odd polynomial x / sqrt(d) (5/4 - (x/d)^2 / 4) that matches its value and slope at
-+-d (C1, finite slope at zero: a linear laminar-like flow for tiny dp). The upstream
-state (pressure, density, gamma) is the side with the higher pressure, blended over the
-same band by a C1 smoothstep: outside the band the flow is exactly the nozzle of the
-upstream side, in either direction.
+zero pressure difference, where the signed root is regularised in the manner of
+Modelica.Fluid.Utilities.regRoot2: exact outside |dp| < dp_small, and inside an odd
+polynomial that matches its value, slope and curvature at +-dp_small (C2, so the
+integrator's higher orders see no jump; finite slope at zero: a linear laminar-like flow
+for tiny dp). The upstream state (pressure, density, gamma) is the side with the higher
+pressure, blended over the same band by a C2 smoothstep: outside the band the flow is
+exactly the nozzle of the upstream side, in either direction.
 
 Cost: two logs and two exps per restriction (no `pow` of a state-dependent exponent),
 ~70 operations against ~300 for the two directions computed separately before.
 
 dp_small is a physical pressure scale, not a numerical guard: below it the flow is
-linear in dp (the law's slope at zero, 5/4 Cd A sqrt(2 rho / dp_small), sets the
+linear in dp (the law's slope at zero, 45/32 Cd A sqrt(2 rho / dp_small), sets the
 fastest filling time constant of the small volumes). Restrictions default to
 DP_SMALL = 100 Pa: 0.1 % of atmospheric pressure, 1-2 % of the pressure differences
 that drive intake and exhaust flows (5-50 kPa), so the flow error is confined to the
@@ -41,15 +41,20 @@ DP_SMALL = 100.0
 
 
 def smoothstep(x: Any) -> Any:
-    """C1 step of a normalised argument: 0 for x <= -1, 1 for x >= 1, cubic between."""
+    """C2 step of a normalised argument: 0 for x <= -1, 1 for x >= 1, the quintic
+    1/2 + (15 x - 10 x^3 + 3 x^5)/16 between (value, slope and curvature continuous)."""
     y = fn.clip(x, -1.0, 1.0)
-    return 0.5 + y * (0.75 - 0.25 * y * y)
+    y2 = y * y
+    return 0.5 + y * (15.0 - y2 * (10.0 - 3.0 * y2)) / 16.0
 
 
 def signed_root(dp: Any, d: Any) -> Any:
-    """sign(dp) sqrt(|dp|) for |dp| >= d; the C1 odd polynomial inside (regRoot2)."""
+    """sign(dp) sqrt(|dp|) for |dp| >= d; inside, the odd polynomial
+    dp / sqrt(d) (45/32 - 9/16 y^2 + 5/32 y^4), y = dp/d, which matches the root's value,
+    slope and curvature at +-d (C2, monotonic, finite slope 45/32/sqrt(d) at zero)."""
     y = fn.clip(dp / d, -1.0, 1.0)
-    inner = dp / fn.sqrt(d) * (1.25 - 0.25 * y * y)
+    y2 = y * y
+    inner = dp / fn.sqrt(d) * (45.0 / 32.0 - y2 * (9.0 / 16.0 - 5.0 / 32.0 * y2))
     big = fn.sqrt(fn.fmax(fn.abs_(dp), d))
     return fn.if_else(fn.abs_(dp) < d, inner, big * fn.sign(dp))
 

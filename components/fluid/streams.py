@@ -7,11 +7,12 @@ value where it leaves. Near zero flow the two must blend smoothly. cdasys splits
 port's mass flow m (positive into the component) into a smooth inflow part and an
 outflow part::
 
-    m_in  = pos(m):  m for m >= eps, 0 for m <= -eps, (m + eps)^2 / (4 eps) between
+    m_in  = pos(m) = (m + q(m)) / 2,   q(m) = |m| for |m| >= eps,
+                     eps (3/8 + 3/4 y^2 - 1/8 y^4) between (y = m/eps: C2, even)
     m_out = m - pos(m) = -pos(-m)
 
 and a stream quantity s is carried at the rate ``m_in inStream(s) + m_out s_own``. Both
-parts are exact outside the band |m| < eps (the split is C1 and uses no square root),
+parts are exact outside the band |m| < eps (the split is C2 and uses no square root),
 and because pos(m) - pos(-m) = m holds identically, what one side of a connection counts
 as leaving is exactly what the other side counts as entering, at every flow, reversal
 included.
@@ -42,11 +43,14 @@ def eps_like(m_flow: Any) -> Any:
 
 
 def inflow(m_flow: Any) -> Any:
-    """The inflow part pos(m_flow) >= 0 of a port's mass flow (C1, exact for |m| >= eps,
-    eps/4 at zero flow)."""
+    """The inflow part pos(m_flow) >= 0 of a port's mass flow (C2, exact for |m| >= eps,
+    3 eps/16 at zero flow)."""
     e = eps_like(m_flow)
-    y = fn.clip(m_flow, -e, e)
-    return (y + e) * (y + e) / (4.0 * e) + fn.fmax(m_flow - e, 0 * m_flow)
+    y = fn.clip(m_flow / e, -1.0, 1.0)
+    y2 = y * y
+    q = fn.if_else(fn.abs_(m_flow) < e, e * (0.375 + y2 * (0.75 - 0.125 * y2)),
+                   fn.abs_(m_flow))
+    return 0.5 * (m_flow + q)
 
 
 def stream_flow(m_flow: Any, instream: Any, own: Any) -> Any:
@@ -60,7 +64,7 @@ def stream_flow(m_flow: Any, instream: Any, own: Any) -> Any:
 def mixture(m_flows: list[Any], instreams: list[Any]) -> Any:
     """What a storage-free junction lets out: the mixture of the actual inflows through
     its ports (inflow parts as weights; their sum is > 0 at every flow, since the flows
-    sum to zero and pos(0) = eps/4)."""
+    sum to zero and pos(0) = 3 eps/16)."""
     w = [inflow(m) for m in m_flows]
     num = w[0] * instreams[0]
     den = w[0]
