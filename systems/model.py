@@ -15,84 +15,14 @@ from typing import Any
 
 import networkx as nx
 
-from cdasys.components import units as U
 from cdasys.components.base import ComponentError
 from cdasys.solver import Compiled, Experiment, Result, Simulator, compile_model
 from cdasys.solver.flatten import CompileError
 
 from .build import build_graph, load_library
+from .experiment import EXPERIMENT_KEYS, check_experiment, parse_experiment, setting
 from .netlist import At, Overrides, did_you_mean, expand, load_document
-from .yamlio import LDict, NetlistError
-
-EXPERIMENT_KEYS = {
-    "start_time": "s", "stop_time": "s", "output_interval": "s", "rtol": "1", "atol": "1",
-    "solver": None, "compiled": None, "domain": None, "crank": None, "cycles": "1",
-    "stop_angle": "rad", "output_angle": "rad", "max_num_steps": "1", "outputs": None,
-    "progress": None,
-}
-
-
-def parse_experiment(doc: Any, overrides: dict[str, tuple[Any, str]]) -> Experiment:
-    raw: dict[str, tuple[Any, str]] = {}
-    if doc is not None:
-        if not isinstance(doc, dict):
-            raise NetlistError("experiment: must be a mapping", None)
-        for k, v in doc.items():
-            w = doc.where(k) if isinstance(doc, LDict) else "?"
-            files = getattr(doc, "files", {})
-            if k in files:
-                w = f"{files[k]}:{doc.lines.get(k, 0)}"
-            raw[k] = (v, w)
-    for k, v in overrides.items():
-        raw[k] = v
-    exp = Experiment()
-    for k, (v, w) in raw.items():
-        if k not in EXPERIMENT_KEYS:
-            raise NetlistError(f"unknown experiment setting '{k}'", w,
-                               did_you_mean(k, set(EXPERIMENT_KEYS)) or
-                               f"settings: {', '.join(EXPERIMENT_KEYS)}")
-        unit = EXPERIMENT_KEYS[k]
-        if k in ("solver", "domain", "crank"):
-            if not isinstance(v, str):
-                raise NetlistError(f"experiment.{k} must be text", w)
-            if k == "solver" and v not in ("auto", "cvodes", "idas"):
-                raise NetlistError(f"experiment.solver '{v}' is not auto, cvodes or idas", w)
-            if k == "domain" and v not in ("time", "crank"):
-                raise NetlistError(f"experiment.domain '{v}' is not time or crank", w)
-            setattr(exp, k, v)
-        elif k in ("compiled", "progress"):
-            if isinstance(v, str) and v.lower() in ("true", "false", "yes", "no", "1", "0"):
-                v = v.lower() in ("true", "yes", "1")
-            if not isinstance(v, bool):
-                raise NetlistError(f"experiment.{k} must be true or false", w)
-            setattr(exp, k, v)
-        elif k == "outputs":
-            if isinstance(v, str):
-                v = [v]
-            if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
-                raise NetlistError("experiment.outputs must be a list of names or patterns",
-                                   w)
-            exp.outputs = list(v)
-        else:
-            try:
-                mag, u = U.parse_quantity(v)
-            except U.UnitError as exc:
-                raise NetlistError(f"experiment.{k}: {exc}", w) from None
-            if unit == "s" and not U.same_dimension(u, "s"):
-                raise NetlistError(f"experiment.{k} must be a time, e.g. '1 s', not '{v}'", w)
-            if unit == "rad" and not U.is_angle(u):
-                raise NetlistError(f"experiment.{k} must be an angle, e.g. '720 deg', "
-                                   f"not '{v}'", w)
-            if unit == "1" and u != "1":
-                raise NetlistError(f"experiment.{k} takes a plain number, not '{v}'", w)
-            val = U.to_si(mag, u)
-            if k in ("cycles", "max_num_steps"):
-                val = int(val)
-            setattr(exp, k, val)
-    if getattr(exp, "cycles", None) is not None:
-        exp.domain = exp.domain if "domain" in raw else "crank"
-        exp.stop_angle = None  # set when the start angle is known
-    return exp
+from .yamlio import NetlistError
 
 
 class Model:
@@ -157,10 +87,16 @@ class Model:
 
     # -- simulating -----------------------------------------------------------------
     def experiment_with(self, **settings: Any) -> Experiment:
-        exp = parse_experiment(None, {k: (v, "simulate()") for k, v in settings.items()})
         base = self.experiment
-        for k in settings:
-            setattr(base, k, getattr(exp, k))
+        wheres = dict(getattr(base, "wheres", {}))
+        for k, v in settings.items():
+            setattr(base, k, setting(k, v, "simulate()"))
+            wheres[k] = "simulate()"
+        if "cycles" in settings:
+            base.domain = base.domain if "domain" in settings else "crank"
+            base.stop_angle = None
+        base.wheres = wheres  # type: ignore[attr-defined]
+        check_experiment(base, str(self.path))
         return base
 
     def simulator(self, **settings: Any) -> Simulator:
@@ -235,3 +171,6 @@ class Model:
 def load(path: str | Path, overrides: dict[str, Any] | None = None) -> Model:
     """Load and check a netlist; `overrides` maps parameter names to values with units."""
     return Model(path, overrides)
+
+
+__all__ = ["EXPERIMENT_KEYS", "Model", "load", "parse_experiment"]
