@@ -42,26 +42,40 @@ class CliError(Exception):
 
 
 def _parse_sets(items: list[str]) -> dict[str, Any]:
+    """`--set NAME=VALUE` as overrides, each value read as YAML with the bounds of a
+    netlist and reported at `--set NAME`."""
+    import re
+
+    from cdasys.systems.netlist import At
+    from cdasys.systems.yamlio import clip, load_value
     out: dict[str, Any] = {}
     for it in items or []:
         if "=" not in it:
-            raise CliError(f"--set {it}: write NAME=VALUE, e.g. --set J1.J=\"0.2 kg*m^2\"")
+            raise CliError(f"--set {clip(it)}: write NAME=VALUE, e.g. --set "
+                           "J1.J=\"0.2 kg*m^2\"")
         k, v = it.split("=", 1)
         k, v = k.strip(), v.strip()
         if not k:
-            raise CliError(f"--set {it}: the name is empty")
-        import yaml
-        try:
-            val = yaml.safe_load(v) if v else None
-        except yaml.YAMLError:
-            val = v
-        out[k] = val if not isinstance(val, (dict, list)) or k.endswith("outputs") else v
+            raise CliError(f"--set {clip(it)}: the name is empty")
+        if not re.fullmatch(r"[A-Za-z_][\w.\[\]]*", k):
+            raise CliError(f"--set {clip(it)}: '{clip(k)}' is not a parameter name (write "
+                           "component.parameter, e.g. J1.J)")
+        where = f"--set {k}"
+        val = load_value(v, where) if v else None
+        out[k] = At(val if not isinstance(val, (dict, list)) or k.endswith("outputs")
+                    else v, where)
     return out
 
 
 def _load(args: argparse.Namespace) -> Any:
     from cdasys.systems.model import load
-    return load(args.file, _parse_sets(getattr(args, "set", None) or []))
+    return load(args.file, _parse_sets(getattr(args, "set", None) or []),
+                libraries=not getattr(args, "safe", False))
+
+
+def _warn(model: Any) -> None:
+    for w in getattr(model, "warnings", []):
+        print(f"warning: {w}", file=sys.stderr)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -74,6 +88,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         settings["compiled"] = True
     if args.no_progress:
         settings["progress"] = False
+    model.compile()
+    _warn(model)
     out = Path(args.out) if args.out else new_run_dir(Path("runs") / Path(args.file).stem)
     print(f"cdasys: {args.file} -> {out}/")
     t0 = time.perf_counter()
@@ -133,7 +149,8 @@ def _run_study(args: argparse.Namespace, model: Any) -> int:
 def cmd_sweep(args: argparse.Namespace) -> int:
     from cdasys.systems.sweep import load_sweep, run_sweep
     sw = load_sweep(args.file)
-    sw.common.update(_parse_sets(getattr(args, "set", None) or []))
+    sw.common.update({k: v.value for k, v in
+                      _parse_sets(getattr(args, "set", None) or []).items()})
     out = Path(args.out) if args.out else Path("sweeps") / Path(args.file).stem
     print(f"cdasys: sweep {args.file} ({' x '.join(f'{len(v)} {n}' for n, _, v in sw.axes)})"
           f" -> {out}/")
@@ -197,10 +214,16 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 def cmd_check(args: argparse.Namespace) -> int:
     model = _load(args)
     comp = model.compile()
+    model.check_experiment()
+    _warn(model)
     counts = comp.counts()
     print(f"{args.file}: ok")
     for k, v in counts.items():
         print(f"  {k:16s} {v}")
+    libs = model.libraries_loaded
+    print(f"  {'library code':16s} " + (", ".join(str(p) for p in libs) +
+                                         " (Python code run: trust its source)"
+                                         if libs else "none"))
     if args.verbose:
         print("compile steps:")
         for name, t in comp.timings.items():
@@ -353,6 +376,12 @@ def _worker_options(p: argparse.ArgumentParser, jobs: int = 0,
                         "'dask[distributed]')")
 
 
+def _safe_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--safe", "--no-library", dest="safe", action="store_true",
+                   help="import no Python code: refuse a netlist (or subsystem) that names "
+                        "a library: (a netlist from someone else can run anything)")
+
+
 def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="cdasys", formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -372,11 +401,13 @@ def make_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--single", action="store_true",
                    help="run the netlist once, without the study it describes")
+    _safe_option(r)
     r.set_defaults(fn=cmd_run)
     c = sub.add_parser("check", help="validate a netlist and print its size, no simulation")
     c.add_argument("file")
     c.add_argument("--set", action="append", metavar="NAME=VALUE")
     c.add_argument("--verbose", "-v", action="store_true", help="show each compile step")
+    _safe_option(c)
     c.set_defaults(fn=cmd_check)
     k = sub.add_parser("components", help="list component types with ports and parameters")
     k.add_argument("name", nargs="?", help="one type, with its documentation")
@@ -385,6 +416,7 @@ def make_parser() -> argparse.ArgumentParser:
     g.add_argument("file")
     g.add_argument("--out", help="PNG file (default: <name>_graph.png)")
     g.add_argument("--set", action="append", metavar="NAME=VALUE")
+    _safe_option(g)
     g.set_defaults(fn=cmd_graph)
     w = sub.add_parser(
         "sweep", help="run a grid of operating points (local processes or Dask)",
@@ -464,7 +496,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.fn(args) or 0)
     except (NetlistError, CompileError, ComponentError, CliError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     except SimulationError as exc:
         out = getattr(exc, "out", None)
@@ -474,9 +506,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    except (ValueError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    except OSError as exc:
+        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
+    except Exception as exc:  # noqa: BLE001 - told apart: user code, or a bug of cdasys
+        from cdasys.failures import describe
+        msg, code = describe(exc)
+        print(f"error: {msg}", file=sys.stderr)
+        return code
 
 
 if __name__ == "__main__":

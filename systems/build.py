@@ -36,21 +36,28 @@ from cdasys.components.base import (
 from cdasys.solver.flatten import Connection
 
 from .netlist import ComponentSpec, Expanded, did_you_mean
-from .yamlio import NetlistError
+from .yamlio import NetlistError, clip
 
-_PORT = re.compile(r"^([A-Za-z_]\w*)(?:\[(\d+)\])?$")
+_PORT = re.compile(r"^([A-Za-z_]\w*)(?:\[(\d{1,9})\])?$")
 
 
 def load_library(path: Path, where: str) -> None:
-    """Import a Python file of user components (its classes register themselves)."""
+    """Import a Python file of user components (its classes register themselves).
+
+    This runs the file's code: a netlist from someone else can run anything
+    (docs/netlist.md, `cdasys check --safe`). A failure in the file is reported at the
+    netlist line that names it, with the file's own line."""
     if not path.exists():
-        raise NetlistError(f"library file not found: {path}", where)
+        raise NetlistError(f"library file not found: {clip(path)}", where,
+                           "the path is relative to the netlist that names it")
+    if not path.is_file() or path.suffix != ".py":
+        raise NetlistError(f"library {clip(path)} is not a Python file (.py)", where)
     name = "cdasys_user_" + re.sub(r"\W", "_", str(path.resolve()))
     if name in sys.modules:
         return
     spec = importlib.util.spec_from_file_location(name, path)
     if spec is None or spec.loader is None:
-        raise NetlistError(f"cannot import {path}", where)
+        raise NetlistError(f"cannot import {clip(path)}", where)
     mod = importlib.util.module_from_spec(spec)
     sys.modules[name] = mod
     try:
@@ -58,10 +65,25 @@ def load_library(path: Path, where: str) -> None:
     except ComponentError as exc:
         del sys.modules[name]
         raise NetlistError(str(exc), where) from None
-    except Exception as exc:  # a user's file: report, do not crash
+    except (Exception, SystemExit) as exc:  # noqa: BLE001 - the user's file, said as such
         del sys.modules[name]
-        raise NetlistError(f"error importing {path.name}: {type(exc).__name__}: {exc}",
-                           where) from None
+        line = _line_in(exc, path)
+        what = f"{type(exc).__name__}: {clip(exc, 120)}" if str(exc) else type(exc).__name__
+        raise NetlistError(f"importing {path.name}{line} failed: {what}", where,
+                           "fix the library file") from None
+
+
+def _line_in(exc: BaseException, path: Path) -> str:
+    """' (line N)' of the deepest frame of the traceback in `path`, or a syntax error's."""
+    if isinstance(exc, SyntaxError) and exc.lineno:
+        return f" (line {exc.lineno})"
+    tb, line = exc.__traceback__, None
+    target = str(path.resolve())
+    while tb is not None:
+        if str(Path(tb.tb_frame.f_code.co_filename).resolve()) == target:
+            line = tb.tb_lineno
+        tb = tb.tb_next
+    return f" (line {line})" if line else ""
 
 
 # ----------------------------------------------------------------------- values
@@ -76,29 +98,21 @@ def _unit_text(q: Any, where: str) -> tuple[Any, str]:
         raise NetlistError(str(exc), where) from None
 
 
+MAX_SIZE = 100_000  # a count of ports or table values given as a parameter
+
+
 def convert_value(comp: str, tname: str, pname: str, decl: Parameter, value: Any,
                   where: str, expected: str) -> Any:
     """One parameter value from the netlist, in SI, after every check."""
     label = f"{comp} ({tname}), parameter {pname}"
     if decl.kind == "str":
-        if isinstance(value, bool):
-            raise NetlistError(f"{label}: expected text, got {value!r}", where,
-                               "YAML reads on/off/yes/no as true/false: quote the text")
-        if not isinstance(value, str):
-            raise NetlistError(f"{label}: expected text, got {value!r}", where)
-        if decl.choices and value not in decl.choices:
-            raise NetlistError(f"{label}: '{value}' is not one of {', '.join(decl.choices)}",
-                               where, did_you_mean(value, set(decl.choices)))
-        return value
+        return _text_value(label, decl, value, where)
     if decl.kind == "bool":
         if not isinstance(value, bool):
-            raise NetlistError(f"{label}: expected true or false, got {value!r}", where)
+            raise NetlistError(f"{label}: expected true or false, got {clip(value)!r}", where)
         return value
     if decl.kind == "int":
-        if isinstance(value, bool) or not isinstance(value, (int, str)) or \
-                (isinstance(value, str) and not value.strip().isdigit()):
-            raise NetlistError(f"{label}: expected a whole number, got {value!r}", where)
-        return int(value)
+        return _int_value(label, decl, value, where)
     if value is None:
         raise NetlistError(f"{label}: no value given", where,
                            f"write a number with a unit, e.g. '1 {U.pretty(expected)}'")
@@ -108,6 +122,8 @@ def convert_value(comp: str, tname: str, pname: str, decl: Parameter, value: Any
     mag, unit = _unit_text(value, where)
     if decl.kind == "real" and np.ndim(mag) != 0:
         raise NetlistError(f"{label}: expected one number, got a list", where)
+    if decl.kind == "array" and np.size(mag) == 0:
+        raise NetlistError(f"{label}: expected a list of numbers, got an empty one", where)
     if not U.same_dimension(unit, expected):
         exp_dim = U.dimensionality(expected)
         got_dim = U.dimensionality(unit)
@@ -117,8 +133,8 @@ def convert_value(comp: str, tname: str, pname: str, decl: Parameter, value: Any
                            f"'{_fmt(mag)} {U.pretty(unit)}'", where, hint)
     si = U.to_si(mag, unit)
     arr = np.atleast_1d(si)
-    if not np.all(np.isfinite(arr[~np.isinf(arr)])):
-        raise NetlistError(f"{label}: not a finite number", where)
+    if not np.all(np.isfinite(arr)):
+        raise NetlistError(f"{label}: not a finite number in SI units", where)
     lo, hi = decl.min, decl.max
     if lo is not None:
         bad = arr < lo if decl.min_inclusive else arr <= lo
@@ -130,6 +146,32 @@ def convert_value(comp: str, tname: str, pname: str, decl: Parameter, value: Any
         raise NetlistError(f"{label} must be <= {hi}, got {_fmt(mag)} {U.pretty(unit)}",
                            where)
     return si
+
+
+def _text_value(label: str, decl: Parameter, value: Any, where: str) -> str:
+    if isinstance(value, bool):
+        raise NetlistError(f"{label}: expected text, got {value!r}", where,
+                           "YAML reads on/off/yes/no as true/false: quote the text")
+    if not isinstance(value, str):
+        raise NetlistError(f"{label}: expected text, got {clip(value)!r}", where)
+    if decl.choices and value not in decl.choices:
+        raise NetlistError(f"{label}: '{clip(value)}' is not one of "
+                           f"{', '.join(map(str, decl.choices))}", where,
+                           did_you_mean(value, set(map(str, decl.choices))))
+    return value
+
+
+def _int_value(label: str, decl: Parameter, value: Any, where: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, str)) or \
+            (isinstance(value, str) and not re.fullmatch(r"\s*[-+]?\d{1,18}\s*", value)):
+        raise NetlistError(f"{label}: expected a whole number, got {clip(value)!r}", where)
+    n = int(value)
+    if decl.choices and n not in decl.choices:
+        raise NetlistError(f"{label}: {n} is not one of "
+                           f"{', '.join(map(str, decl.choices))}", where)
+    if (decl.min is not None and n < decl.min) or (decl.max is not None and n > decl.max):
+        raise NetlistError(f"{label} must be in [{decl.min}, {decl.max}], got {n}", where)
+    return n
 
 
 def _fmt(m: Any) -> str:
@@ -173,6 +215,7 @@ def make_component(spec: ComponentSpec, port_sizes: dict[str, int]) -> Component
     for k, d in port_sizes.items():
         if k not in values and k not in spec.params:
             values[k] = d
+    _check_structure(spec, cls, values)
     tmp = cls.__new__(cls)
     tmp.param = {k: (v if k in values else decls[k].default) for k, v in
              {**{k: None for k in decls}, **values}.items()}
@@ -197,20 +240,55 @@ def make_component(spec: ComponentSpec, port_sizes: dict[str, int]) -> Component
     vdecls = cls.var_decls()
     for k, (v, w) in spec.start.items():
         if k not in vdecls:
-            raise NetlistError(f"{spec.path} ({spec.type}) has no variable '{k}' to start",
-                               w, did_you_mean(k, set(vdecls)) or
-                               f"its variables: {', '.join(vdecls)}")
-        vd = vdecls[k]
-        mag, u = _unit_text(v, w)
-        if not U.same_dimension(u, vd.unit):
-            raise NetlistError(f"{spec.path}.{k}: start value must be in {U.pretty(vd.unit)}"
-                               f", not '{_fmt(mag)} {U.pretty(u)}'", w)
-        comp.start[k] = U.to_si(mag, u)
+            raise NetlistError(f"{spec.path} ({spec.type}) has no variable '{clip(k)}' to "
+                               "start", w, did_you_mean(k, set(vdecls)) or
+                               (f"its variables: {', '.join(vdecls)}" if vdecls else
+                                "it has no variables"))
+        comp.start[k] = _start_value(spec, k, vdecls[k], v, w)
     try:
         comp.check_parameters()
     except (ValueError, ComponentError) as exc:
         raise NetlistError(f"{spec.path} ({spec.type}): {exc}", spec.where) from None
     return comp
+
+
+def _start_value(spec: ComponentSpec, k: str, vd: Any, v: Any, w: str) -> Any:
+    mag, u = _unit_text(v, w)
+    if not U.same_dimension(u, vd.unit):
+        raise NetlistError(f"{spec.path}.{k}: start value must be in {U.pretty(vd.unit)}"
+                           f", not '{_fmt(mag)} {U.pretty(u)}'", w)
+    if np.size(mag) not in (1, vd.size) or (np.ndim(mag) and vd.size == 1):
+        raise NetlistError(f"{spec.path}.{k}: start value has {np.size(mag)} elements, the "
+                           f"variable {vd.size}", w)
+    si = U.to_si(mag, u)
+    if not np.all(np.isfinite(si)):
+        raise NetlistError(f"{spec.path}.{k}: start value is not a finite number", w)
+    return si
+
+
+def _check_structure(spec: ComponentSpec, cls: type[Component], values: dict[str, Any]
+                     ) -> None:
+    """Structural parameters that size ports and tables count from 1 to MAX_SIZE, and a
+    text parameter that is the unit of other declarations is a unit."""
+    for d in cls.declarations.values():
+        size = getattr(d, "size", None)
+        if isinstance(size, str) and size in values:
+            n = values[size]
+            if isinstance(n, int) and not isinstance(n, bool) and not 1 <= n <= MAX_SIZE:
+                w = spec.params.get(size, (None, spec.where))[1]
+                raise NetlistError(f"{spec.path} ({spec.type}), parameter {size} must be "
+                                   f"from 1 to {MAX_SIZE}, got {n}", w)
+        unit = getattr(d, "unit", None)
+        for ref in re.findall(r"@(\w+)", unit) if isinstance(unit, str) else []:
+            u = values.get(ref)
+            if isinstance(u, str):
+                try:
+                    U.unit(u)
+                except U.UnitError as exc:
+                    w = spec.params.get(ref, (None, spec.where))[1]
+                    raise NetlistError(f"{spec.path} ({spec.type}), parameter {ref}: {exc}",
+                                       w, "write a unit pint knows, e.g. N*m, rad/s, "
+                                       "bar") from None
 
 
 # ----------------------------------------------------------------------- graph
@@ -240,18 +318,54 @@ def _parse_ref(ref: str, specs: dict[str, ComponentSpec], where: str) -> tuple[s
     return comp, m.group(1), int(m.group(2)) if m.group(2) else None
 
 
+def _port_ref(r: str, specs: dict[str, ComponentSpec], classes: dict[str, type[Component]],
+              where: str, max_index: dict[tuple[str, str], int]) -> PortRef:
+    """A port reference checked against its component's declarations (`max_index`
+    collects the largest index of each port array)."""
+    comp, port, idx = _parse_ref(r, specs, where)
+    ports = classes[comp].port_decls()
+    extra = {k: d for k, d in classes[comp].declarations.items()
+             if isinstance(d, (TableInput, TableOutput))}
+    allp = {**ports, **extra}
+    if port not in allp:
+        raise NetlistError(f"'{clip(r)}': {comp} ({specs[comp].type}) has no port "
+                           f"'{clip(port)}'", where, "; ".join(filter(None, [
+                               did_you_mean(port, set(allp)),
+                               f"its ports: {', '.join(allp)}" if allp else
+                               "it has no ports"])))
+    decl = allp[port]
+    is_array = (isinstance(decl, Port) and decl.size is not None) or (
+        isinstance(decl, (RealInput, RealOutput)) and decl.size > 1)
+    if is_array and idx is None:
+        raise NetlistError(f"'{clip(r)}': {port} is an array of ports; write {port}[1], "
+                           f"{port}[2], ...", where)
+    if not is_array and idx is not None:
+        raise NetlistError(f"'{clip(r)}': {port} is a single port, not an array", where)
+    if idx is not None:
+        if idx < 1 or idx > MAX_SIZE:
+            raise NetlistError(f"'{clip(r)}': port arrays count from 1 to at most "
+                               f"{MAX_SIZE}", where)
+        if isinstance(decl, (RealInput, RealOutput)) and idx > decl.size:
+            raise NetlistError(f"'{clip(r)}': {port} has {decl.size} elements", where)
+        key = (comp, port)
+        max_index[key] = max(max_index.get(key, 0), idx)
+    return PortRef(comp, port, idx, decl)
+
+
 def _port_kind(decl: Any) -> str:
     if isinstance(decl, Port):
         return decl.connector.kind
     return decl.kind
 
 
-def build_graph(ex: Expanded) -> tuple[nx.MultiGraph, dict[str, Component], list[Connection]]:
+def build_graph(ex: Expanded, where: str | None = None
+                ) -> tuple[nx.MultiGraph, dict[str, Component], list[Connection]]:
     """Check the connections, size port arrays, make the components; return the netlist
-    graph (nodes: components, edges: connections), the components and the connections."""
+    graph (nodes: components, edges: connections), the components and the connections.
+    `where` is the netlist's file:line, for what has no line of its own."""
     specs = ex.components
     if not specs:
-        raise NetlistError("the netlist has no components", None,
+        raise NetlistError("the netlist has no components", where,
                            "add components: with at least one entry")
     classes: dict[str, type[Component]] = {}
     for path, s in specs.items():
@@ -269,34 +383,7 @@ def build_graph(ex: Expanded) -> tuple[nx.MultiGraph, dict[str, Component], list
     max_index: dict[tuple[str, str], int] = {}
     refs_all: list[list[PortRef]] = []
     for c in ex.connections:
-        refs = []
-        for r in c.ports:
-            comp, port, idx = _parse_ref(r, specs, c.where)
-            ports = classes[comp].port_decls()
-            extra = {k: d for k, d in classes[comp].declarations.items()
-                     if isinstance(d, (TableInput, TableOutput))}
-            allp = {**ports, **extra}
-            if port not in allp:
-                raise NetlistError(f"'{r}': {comp} ({specs[comp].type}) has no port '{port}'",
-                                   c.where, "; ".join(filter(None, [
-                                       did_you_mean(port, set(allp)),
-                                       f"its ports: {', '.join(allp)}"])))
-            decl = allp[port]
-            is_array = (isinstance(decl, Port) and decl.size is not None) or (
-                isinstance(decl, (RealInput, RealOutput)) and decl.size > 1)
-            if is_array and idx is None:
-                raise NetlistError(f"'{r}': {port} is an array of ports; write {port}[1], "
-                                   f"{port}[2], ...", c.where)
-            if not is_array and idx is not None:
-                raise NetlistError(f"'{r}': {port} is a single port, not an array", c.where)
-            if idx is not None:
-                if idx < 1:
-                    raise NetlistError(f"'{r}': port arrays count from 1", c.where)
-                if isinstance(decl, (RealInput, RealOutput)) and idx > decl.size:
-                    raise NetlistError(f"'{r}': {port} has {decl.size} elements", c.where)
-                key = (comp, port)
-                max_index[key] = max(max_index.get(key, 0), idx)
-            refs.append(PortRef(comp, port, idx, decl))
+        refs = [_port_ref(r, specs, classes, c.where, max_index) for r in c.ports]
         kinds = {_port_kind(x.decl) for x in refs}
         sig = {"real input", "real output"}
         tab = {"table input", "table output"}
@@ -322,8 +409,10 @@ def build_graph(ex: Expanded) -> tuple[nx.MultiGraph, dict[str, Component], list
     if not ex.connections and len(specs) > 1:
         first = next(iter(specs.values()))
         raise NetlistError("the netlist connects nothing: it has components but no "
-                           "connections", first.where.rsplit(":", 1)[0],
+                           "connections", first.where,
                            "add connections: - [a.port, b.port]")
+    for r, w in ex.exposed:  # exposed ports of subsystems, used or not
+        _port_ref(r, specs, classes, w, {})
     # components, with port arrays sized from the connections
     comps: dict[str, Component] = {}
     for path, s in specs.items():

@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +18,7 @@ import networkx as nx
 
 from cdasys.components.base import ComponentError
 from cdasys.solver import Compiled, Experiment, Result, Simulator, compile_model
+from cdasys.solver.diagnose import check_compiled, explain_failure
 from cdasys.solver.flatten import CompileError
 
 from .build import build_graph, load_library
@@ -28,8 +30,15 @@ from .yamlio import NetlistError
 class Model:
     """A netlist loaded, expanded and checked: ready to compile and simulate."""
 
-    def __init__(self, path: str | Path, overrides: dict[str, Any] | None = None):
+    def __init__(self, path: str | Path, overrides: dict[str, Any] | None = None, *,
+                 libraries: bool = True):
         self.path = Path(path)
+        #: import the Python files the netlist names under library: (False: refuse them,
+        #: `cdasys --safe`)
+        self.allow_libraries = libraries
+        self.libraries_loaded: list[Path] = []
+        #: "file:line: ..." of what compiles but is likely not what was meant
+        self.warnings: list[str] = []
         self.doc = load_document(self.path)
         self._overrides = dict(overrides or {})
         self._build()
@@ -43,9 +52,16 @@ class Model:
         overrides = Overrides(ov)
         self.expanded = expand(self.doc, overrides)
         for lib, where in self.expanded.libraries:
+            if not self.allow_libraries:
+                raise NetlistError(f"library {lib.name} not imported: --safe runs no Python "
+                                   "code of a netlist", where,
+                                   "read the file first; without --safe it is imported")
             load_library(lib, where)
+            if lib.resolve() not in self.libraries_loaded:
+                self.libraries_loaded.append(lib.resolve())
         overrides.check_all_used()
-        self.graph, self.components, self.connections = build_graph(self.expanded)
+        self.graph, self.components, self.connections = build_graph(
+            self.expanded, f"{self.path}:1")
         self.experiment = parse_experiment(self.doc.get("experiment"), exp_ov)
         self.description = str(self.doc.get("description") or "")
         self._compiled: Compiled | None = None
@@ -73,13 +89,38 @@ class Model:
 
     # -- compiling ------------------------------------------------------------------
     def compile(self) -> Compiled:
+        """The compile pipeline, then the checks of the compiled structure at the values
+        of the parameters (solver/diagnose.py): a failure names the components and the
+        netlist line; start values that are not used become `warnings`."""
         if self._compiled is None:
             try:
-                self._compiled = compile_model(self.components, self.connections)
+                comp = compile_model(self.components, self.connections)
             except (CompileError, ComponentError) as exc:
-                raise NetlistError(str(exc), self.where(exc.where) or
-                                   getattr(exc, "where", None) or str(self.path)) from None
+                better = explain_failure(self.components, self.connections, exc)
+                raise self._located(better or exc) from None
+            try:
+                notes = check_compiled(comp)
+            except CompileError as exc:
+                raise self._located(exc) from None
+            self.warnings = [f"{self._place(n.where)}: {n.message}" for n in notes]
+            self._compiled = comp
         return self._compiled
+
+    def _place(self, where: str | None) -> str:
+        """file:line of a component (or a connection's own file:line); the netlist's
+        first line when nothing more precise is known."""
+        if where and re.search(r":\d+$", where):
+            return where
+        return self.where(where) or f"{self.path}:1"
+
+    def _located(self, exc: CompileError | ComponentError) -> NetlistError:
+        return NetlistError(str(exc), self._place(getattr(exc, "where", None)))
+
+    def check_experiment(self) -> None:
+        """What the experiment needs of the compiled model (`cdasys check`): the crank
+        angle a state, sampled blocks clocked in the experiment's domain, the solver
+        able to take the model."""
+        self._experiment_against(self.experiment, self.compile())
 
     def check(self) -> dict[str, int]:
         """Compile without simulating; the counts of `cdasys check`."""
@@ -99,30 +140,50 @@ class Model:
         check_experiment(base, str(self.path))
         return base
 
-    def simulator(self, **settings: Any) -> Simulator:
-        exp = self.experiment_with(**settings) if settings else self.experiment
-        comp = self.compile()
+    def _experiment_against(self, exp: Experiment, comp: Compiled) -> None:
+        wheres = getattr(exp, "wheres", {})
+        at = wheres.get("crank") or wheres.get("domain") or f"{self.path}:1"
         if exp.domain == "crank":
-            if not exp.crank:
-                raise NetlistError("experiment.crank must name the crank angle variable "
-                                   "(e.g. crank.phi)", str(self.path))
-            al = comp.flat.aliases.get(exp.crank)
+            al = comp.flat.aliases.get(exp.crank or "")
             if al is not None and al[0] > 0:
                 exp.crank = al[1]  # the state that the crank angle is an alias of
             if exp.crank not in comp.dae.x:
                 raise NetlistError(f"experiment.crank '{exp.crank}' is not a state of the "
-                                   "model", str(self.path),
-                                   did_you_mean(exp.crank, set(comp.dae.x)))
+                                   "model", at, did_you_mean(exp.crank, set(comp.dae.x)) or
+                                   "name the angle of the crank's inertia, e.g. crank.phi")
             k = comp.dae.x.index(exp.crank)
             if getattr(exp, "cycles", None):
                 exp.stop_angle = float(comp.dae.x0[k]) + exp.cycles * 4 * math.pi
+            elif exp.stop_angle is not None and exp.stop_angle <= comp.dae.x0[k]:
+                raise NetlistError(f"experiment.stop_angle ({math.degrees(exp.stop_angle):g}"
+                                   f" deg) is not after the start angle of {exp.crank} "
+                                   f"({math.degrees(comp.dae.x0[k]):g} deg)",
+                                   wheres.get("stop_angle", at))
+        for path, blk in comp.flat.blocks.items():  # type: ignore[attr-defined]
+            if blk.clock_domain != exp.domain:
+                raise NetlistError(
+                    f"sampled block {path} has a {blk.clock_domain} period but the "
+                    f"experiment runs in the {exp.domain} domain", self._place(path),
+                    "set experiment.domain: crank and experiment.crank" if
+                    exp.domain == "time" else "give its period in crank degrees")
+        if exp.solver == "cvodes" and not comp.dae.is_ode:
+            raise NetlistError("experiment.solver cvodes cannot take the algebraic loop "
+                               f"variables {', '.join(comp.dae.z[:4])}",
+                               wheres.get("solver", at), "use solver: idas or auto")
+        for path, c in comp.components.items():
+            if exp.domain != "crank" and c.crank_events():
+                raise NetlistError(f"{path} has crank-angle events: run it in the crank "
+                                   "domain", self._place(path),
+                                   "set experiment.domain: crank and experiment.crank")
+
+    def simulator(self, **settings: Any) -> Simulator:
+        exp = self.experiment_with(**settings) if settings else self.experiment
+        comp = self.compile()
+        self._experiment_against(exp, comp)
         from .report import cylinders, engine_outputs
         if cylinders(self) and exp.outputs != ["*"]:
             exp.outputs = list(dict.fromkeys(exp.outputs + engine_outputs(self)))
-        try:
-            return Simulator(comp, exp)
-        except (ValueError, CompileError) as exc:
-            raise NetlistError(str(exc), str(self.path)) from None
+        return Simulator(comp, exp)
 
     def simulate(self, **settings: Any) -> Result:
         """Run the experiment (settings as in the netlist's experiment:, with units)."""
@@ -168,9 +229,11 @@ class Model:
         return self.graph.copy()
 
 
-def load(path: str | Path, overrides: dict[str, Any] | None = None) -> Model:
-    """Load and check a netlist; `overrides` maps parameter names to values with units."""
-    return Model(path, overrides)
+def load(path: str | Path, overrides: dict[str, Any] | None = None, *,
+         libraries: bool = True) -> Model:
+    """Load and check a netlist; `overrides` maps parameter names to values with units;
+    `libraries=False` refuses to import the Python files a netlist names (`--safe`)."""
+    return Model(path, overrides, libraries=libraries)
 
 
 __all__ = ["EXPERIMENT_KEYS", "Model", "load", "parse_experiment"]

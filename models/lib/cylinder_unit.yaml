@@ -18,9 +18,9 @@ parameters:
   medium: engine_gas
   p_start: 0.5 bar
   T_start: 330 K
-  ivo: {default: 350 deg, description: intake opening, local (0 = firing TDC)}
+  ivo: {default: 350 deg, description: 'intake opening, local (0 = firing TDC)'}
   iv_duration: 230 deg
-  evo: {default: 140 deg, description: exhaust opening, local}
+  evo: {default: 140 deg, description: 'exhaust opening, local'}
   ev_duration: 230 deg
   runner_volume: {default: 0.15 l, description: intake runner and port of the cylinder}
 
