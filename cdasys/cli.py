@@ -51,14 +51,12 @@ def _parse_sets(items: list[str]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for it in items or []:
         if "=" not in it:
-            raise CliError(f"--set {clip(it)}: write NAME=VALUE, e.g. --set "
+            raise CliError(f"--set '{clip(it)}': write NAME=VALUE, e.g. --set "
                            "J1.J=\"0.2 kg*m^2\"")
         k, v = it.split("=", 1)
         k, v = k.strip(), v.strip()
-        if not k:
-            raise CliError(f"--set {clip(it)}: the name is empty")
-        if not re.fullmatch(r"[A-Za-z_][\w.\[\]]*", k):
-            raise CliError(f"--set {clip(it)}: '{clip(k)}' is not a parameter name (write "
+        if not re.fullmatch(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)*", k):
+            raise CliError(f"--set '{clip(it)}': '{clip(k)}' is not a parameter name (write "
                            "component.parameter, e.g. J1.J)")
         where = f"--set {k}"
         val = load_value(v, where) if v else None

@@ -19,9 +19,10 @@ import traceback
 from pathlib import Path
 from types import TracebackType
 
+from cdasys.solver.flatten import USER_MODULE_PREFIX
+
 #: exit code of an internal error (sysexits.h EX_SOFTWARE)
 INTERNAL = 70
-USER_MODULE_PREFIX = "cdasys_user_"
 
 
 def _roots() -> list[Path]:

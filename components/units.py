@@ -167,9 +167,13 @@ def pretty(text: str) -> str:
 
 
 def _finite(mag: Any, value: Any) -> Any:
-    if not np.all(np.isfinite(mag)):
+    try:
+        ok = np.all(np.isfinite(np.asarray(mag, dtype=float)))
+    except OverflowError:
+        ok = False
+    if not ok:
         raise UnitError(f"'{clip(value)}' is not a finite number")
-    return mag
+    return mag if np.ndim(mag) else float(mag)
 
 
 def parse_quantity(value: Any) -> tuple[Any, str]:
@@ -254,9 +258,9 @@ def _parse_expression(value: str, m: Any) -> tuple[Any, str]:
         if "deg" in u and ("C" in u or "F" in u):
             raise UnitError(f"'{clip(value)}': write temperatures with an offset as "
                             "'25 degC'")
-        return _finite(float(q.magnitude), value), (u or "1")
+        return _finite(q.magnitude, value), (u or "1")
     if isinstance(q, (int, float)) and not isinstance(q, bool):
-        return _finite(float(q), value), "1"
+        return _finite(q, value), "1"
     if m:
         raise UnitError(f"unknown unit '{clip(m.group(2))}' in '{clip(value)}'")
     raise UnitError(f"'{clip(value)}' is not a number with a unit (write e.g. '72 mm')")

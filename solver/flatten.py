@@ -15,6 +15,7 @@ import sys
 import traceback
 from collections.abc import Iterable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import casadi as ca
@@ -88,6 +89,34 @@ def split_port(ref: str) -> tuple[str, str]:
 # ----------------------------------------------------------------------- 0. unit check
 
 
+USER_MODULE_PREFIX = "cdasys_user_"
+
+
+def user_call(comp: Component | tuple[type, str], method: str, call: Any, *args: Any) -> Any:
+    """Call a component's own code (`comp`, or its (class, name) before it exists); for
+    a component of a user's library (a netlist's `library:`), an exception it raises
+    becomes a ComponentError naming the component and the line of the library file. The
+    library components of cdasys are not wrapped: an exception there is a bug of cdasys
+    and stays one."""
+    cls, name = comp if isinstance(comp, tuple) else (type(comp), comp.name)
+    if not cls.__module__.startswith(USER_MODULE_PREFIX):
+        return call(*args)
+    try:
+        return call(*args)
+    except (ComponentError, pint.DimensionalityError, fn.DimensionMismatch,
+            pint.OffsetUnitCalculusError):
+        raise
+    except Exception as exc:  # noqa: BLE001 - the user's code, said as such
+        tb = traceback.extract_tb(exc.__traceback__)
+        src = sys.modules[cls.__module__].__file__
+        line = next((f"{Path(fr.filename).name}:{fr.lineno}" for fr in reversed(tb)
+                     if fr.filename == src), Path(str(src)).name)
+        what = f"{type(exc).__name__}: {' '.join(str(exc).split())[:120]}"
+        raise ComponentError(f"{name} ({cls.__name__}): its {method}() raised "
+                             f"{what} at {line}", where=name,
+                             hint="fix the component in its library file") from None
+
+
 def _si_quantity(value: Any, unit_text: str) -> Any:
     if value is None:
         return None
@@ -133,7 +162,7 @@ def check_units(comp: Component) -> None:
     src = type(comp)
     with np.errstate(all="ignore"):
         try:
-            eqs = comp.evaluate(values, "check")
+            eqs = user_call(comp, "equations", comp.evaluate, values, "check")
         except (pint.DimensionalityError, fn.DimensionMismatch, pint.OffsetUnitCalculusError
                 ) as exc:
             line, text = _find_line(sys.exc_info()[2], src)
@@ -236,7 +265,7 @@ def _instantiate_one(flat: FlatSystem, path: str, comp: Component) -> None:
     tname = type(comp).__name__
     is_block = isinstance(comp, SampledBlock)
     values: dict[str, Any] = {}
-    comp._starts = comp.start_values()  # type: ignore[attr-defined]
+    comp._starts = user_call(comp, "start_values", comp.start_values)  # type: ignore
     for k, d in comp.param_decls().items():
         v = comp.param.get(k)
         if d.kind in ("real", "array") and not d.structural and v is not None \
@@ -310,7 +339,8 @@ def _instantiate_one(flat: FlatSystem, path: str, comp: Component) -> None:
             sym, names = _syms(ppath, d.size)
             unit = comp.unit_of(d)
             kind = "discrete" if is_block else "output"
-            init = comp.initial_outputs() if is_block else {}
+            init = user_call(comp, "initial_outputs", comp.initial_outputs) if is_block \
+                else {}
             for j, (n, s) in enumerate(zip(names, _elements(sym))):
                 st = float(np.ravel(init.get(k, 0.0))[min(j, np.size(init.get(k, 0.0)) - 1)])
                 flat.add_var(Var(n, s, unit, kind, path, start=st, value=st,
@@ -381,7 +411,8 @@ def _instantiate_one(flat: FlatSystem, path: str, comp: Component) -> None:
             out.append(flat.vars[n].sym)
         return out[0] if len(out) == 1 else ca.vertcat(*out)
 
-    eqs = comp.evaluate(values, "build", der_fn, instream_fn, flat.time)
+    eqs = user_call(comp, "equations", comp.evaluate, values, "build", der_fn, instream_fn,
+                    flat.time)
     count = 0
     for e in eqs:
         lhs, rhs = ca.SX(e.lhs), ca.SX(e.rhs)

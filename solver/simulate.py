@@ -27,6 +27,7 @@ import numpy as np
 
 from cdasys.components.base import SampledBlock, TableOutput
 
+from .bounds import check_bounds
 from .dae import compile_functions, segment_functions
 from .pipeline import Compiled
 from .results import Result
@@ -301,6 +302,8 @@ class Simulator:
                 extra = [b - cur, 0.0] if crank else [cur, b - cur]
                 xs, zs = self._integrate(grid, state, p, extra, cur, b, t_cur)
                 ts = xs[-1] if crank else cur + grid[1:] * (b - cur)
+                # variable bounds (Variable min/max), solver/bounds.py: the one hook
+                check_bounds(self, xs, zs, ts, cur + grid[1:] * (b - cur), state["d"])
                 outv = outputs_at(xs, zs, ts, state["d"])
                 res_res.append(outv)
                 res_s.append(cur + grid[1:] * (b - cur))

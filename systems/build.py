@@ -33,7 +33,7 @@ from cdasys.components.base import (
     TableInput,
     TableOutput,
 )
-from cdasys.solver.flatten import Connection
+from cdasys.solver.flatten import USER_MODULE_PREFIX, Connection, user_call
 
 from .netlist import ComponentSpec, Expanded, did_you_mean
 from .yamlio import NetlistError, clip
@@ -52,7 +52,7 @@ def load_library(path: Path, where: str) -> None:
                            "the path is relative to the netlist that names it")
     if not path.is_file() or path.suffix != ".py":
         raise NetlistError(f"library {clip(path)} is not a Python file (.py)", where)
-    name = "cdasys_user_" + re.sub(r"\W", "_", str(path.resolve()))
+    name = USER_MODULE_PREFIX + re.sub(r"\W", "_", str(path.resolve()))
     if name in sys.modules:
         return
     spec = importlib.util.spec_from_file_location(name, path)
@@ -233,7 +233,7 @@ def make_component(spec: ComponentSpec, port_sizes: dict[str, int]) -> Component
                            f"add it under params:, e.g. {missing[0]}: 1 {U.pretty(unit)}"
                            if d.kind in ("real", "array") else "add it under params:")
     try:
-        comp = cls(spec.path, values)
+        comp = user_call((cls, spec.path), "__init__", cls, spec.path, values)
     except ComponentError as exc:
         raise NetlistError(str(exc), spec.where) from None
     # start values
@@ -246,7 +246,7 @@ def make_component(spec: ComponentSpec, port_sizes: dict[str, int]) -> Component
                                 "it has no variables"))
         comp.start[k] = _start_value(spec, k, vdecls[k], v, w)
     try:
-        comp.check_parameters()
+        user_call(comp, "check_parameters", comp.check_parameters)
     except (ValueError, ComponentError) as exc:
         raise NetlistError(f"{spec.path} ({spec.type}): {exc}", spec.where) from None
     return comp

@@ -25,6 +25,7 @@ COMPONENT_KEYS = {"type", "params", "start", "description"}
 PARAMETER_KEYS = {"default", "description"}
 MAX_COMPONENTS = 5000
 _NAME = re.compile(r"[A-Za-z_]\w*")
+_DOTTED = re.compile(r"[A-Za-z_]\w*(?:\.[A-Za-z_]\w*)*")
 
 
 @dataclass
@@ -249,6 +250,11 @@ def _check_spec(name: Any, spec: Any, w: str) -> None:
         if v is not None and not isinstance(v, dict):
             raise NetlistError(f"component '{name}': {k}: must be a mapping of name: value",
                                where_of(spec, k))
+        for key in v or {}:
+            if not isinstance(key, str) or not _DOTTED.fullmatch(key):
+                raise NetlistError(f"component '{name}': '{clip(key)}' under {k}: is not a "
+                                   "name", where_of(v, key),
+                                   "write name: value, e.g. J: 1 kg*m^2")
 
 
 def _one_component(doc: LDict, name: str, spec: Any, env: dict[str, tuple[Any, str]],
@@ -326,10 +332,10 @@ def _subsystem_file(subsystems: LDict, tname: str, here: Path) -> Path:
 def _resolve(ref: Any, where: str, inner: dict[str, Expanded], comps: dict[str, Any],
              prefix: str) -> str:
     """A port reference of this (sub)system as a full inner reference."""
-    if not isinstance(ref, str) or "." not in ref:
+    # an element of a port array may be written ports.2 (plain YAML) or ports[2]
+    if not isinstance(ref, str) or "." not in normal_ref(ref):
         raise NetlistError(f"'{clip(ref)}' is not a port reference (write component.port)",
                            where)
-    # an element of a port array may be written ports.2 (plain YAML) or ports[2]
     ref = normal_ref(ref)
     head, rest = ref.split(".", 1)
     if head in inner:

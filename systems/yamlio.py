@@ -240,6 +240,7 @@ def load_value(text: str, name: str) -> Any:
     except NetlistError as exc:
         if exc.message.startswith("YAML syntax error"):
             return text
+        exc.where = name
         raise
 
 

@@ -50,10 +50,10 @@ class Volume(Component):
     medium = Parameter(kind="str", default="engine_gas", choices=MEDIA_NAMES,
                        description="gas medium")
     m_flow_small = Parameter("kg/s", 1e-6, "flow for the smooth change of stream direction")
-    m = Variable("kg", description="gas mass")
+    m = Variable("kg", description="gas mass", min=0.0)
     mXi = Variable("kg", description="masses of fuel vapour and burned gas", size=2)
-    T = Variable("K", 293.15, "gas temperature")
-    p = Variable("Pa", 1e5, "pressure", nominal=1e5)
+    T = Variable("K", 293.15, "gas temperature", min=0.0)
+    p = Variable("Pa", 1e5, "pressure", nominal=1e5, min=0.0)
     ports = Port(FluidPort, size="nPorts")
     heatPort = Port(HeatPort, "wall heat flow into the gas", optional=True)
 
