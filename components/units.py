@@ -45,11 +45,22 @@ def clip(value: Any, n: int = 60) -> str:
     return s if len(s) <= n else s[: n - 3] + "..."
 
 
+def number_text(x: Any) -> str:
+    """A number for a message: whole numbers in full (up to 15 digits), else 6 digits."""
+    try:
+        f = float(x)
+    except (TypeError, ValueError, OverflowError):
+        return clip(x, 20)
+    if math.isfinite(f) and f == int(f) and abs(f) < 1e15:
+        return str(int(f))
+    return f"{f:.6g}"
+
+
 def _guard(op: str, fn: Any) -> Any:
     def run(a: float, b: float) -> float:
         if op in ("**", "^"):
             if not math.isfinite(b) or abs(b) > MAX_EXPONENT:
-                raise UnitError(f"the exponent {clip(b, 20)} is too large (at most "
+                raise UnitError(f"the exponent {number_text(b)} is too large (at most "
                                 f"{MAX_EXPONENT})")
         try:
             r = float(fn(a, b))

@@ -248,7 +248,10 @@ def make_component(spec: ComponentSpec, port_sizes: dict[str, int]) -> Component
     try:
         user_call(comp, "check_parameters", comp.check_parameters)
     except (ValueError, ComponentError) as exc:
-        raise NetlistError(f"{spec.path} ({spec.type}): {exc}", spec.where) from None
+        # at the line of the parameter the message names, when it was given
+        named = re.findall(r"\b\w+\b", str(exc))
+        w = next((spec.params[n][1] for n in named if n in spec.params), spec.where)
+        raise NetlistError(f"{spec.path} ({spec.type}): {exc}", w) from None
     return comp
 
 

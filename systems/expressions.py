@@ -90,7 +90,7 @@ class _Eval:
             e = b.to("dimensionless").magnitude if isinstance(b, pint.Quantity) else b
             if np.ndim(e) != 0 or not math.isfinite(float(e)) or \
                     abs(float(e)) > U.MAX_EXPONENT:
-                raise self.fail(f"the exponent {clip(e, 20)} is too large (at most "
+                raise self.fail(f"the exponent {U.number_text(e)} is too large (at most "
                                 f"{U.MAX_EXPONENT})")
             b = float(e)
         try:

@@ -24,6 +24,7 @@ from cdasys.solver.flatten import CompileError
 from .build import build_graph, load_library
 from .experiment import EXPERIMENT_KEYS, check_experiment, parse_experiment, setting
 from .netlist import At, Overrides, did_you_mean, expand, load_document
+from .overlay import where_of
 from .yamlio import NetlistError
 
 
@@ -61,7 +62,8 @@ class Model:
                 self.libraries_loaded.append(lib.resolve())
         overrides.check_all_used()
         self.graph, self.components, self.connections = build_graph(
-            self.expanded, f"{self.path}:1")
+            self.expanded, where_of(self.doc, "components") if "components" in self.doc
+            else f"{self.path}:1")
         self.experiment = parse_experiment(self.doc.get("experiment"), exp_ov)
         self.description = str(self.doc.get("description") or "")
         self._compiled: Compiled | None = None

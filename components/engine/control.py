@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ..base import Parameter, RealInput, RealOutput, SampledBlock
+from ..base import ComponentError, Parameter, RealInput, RealOutput, SampledBlock
 from ..fluid.thermo import AFR_STOICH
 
 CYCLE = 4 * math.pi
@@ -150,6 +150,20 @@ class EngineControl(SampledBlock):
     egr_rate = RealOutput("1", "EGR rate of the last cycle")
 
     # -- tables and modes -----------------------------------------------------------
+    def check_parameters(self) -> None:
+        """Each operating-point table holds one value per (speed, BMEP) of the axes."""
+        P = self.param
+        ws, bs = np.asarray(P["op_speeds"]), np.asarray(P["op_bmeps"])
+        for name, v in P.items():
+            if name.endswith(("_table", "_table_cda")) and np.size(v) != ws.size * bs.size:
+                raise ComponentError(
+                    f"parameter {name} has {np.size(v)} values, not one per operating point "
+                    f"({ws.size} op_speeds x {bs.size} op_bmeps = {ws.size * bs.size})",
+                    hint="give a value for each speed (rows) and BMEP (columns)")
+        for name, ax in (("op_speeds", ws), ("op_bmeps", bs)):
+            if ax.size > 1 and np.any(np.diff(ax) <= 0):
+                raise ComponentError(f"parameter {name} must increase", hint=f"sort {name}")
+
     def _table(self, name: str, mode: int, w: float, bmep: float) -> float:
         P = self.param
         key = name + ("_cda" if mode == 2 else "")

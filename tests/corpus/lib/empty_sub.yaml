@@ -1,0 +1,1 @@
+description: a subsystem that forgot its components

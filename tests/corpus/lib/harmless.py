@@ -1,0 +1,1 @@
+"""A user library that defines nothing."""

@@ -1,0 +1,9 @@
+# expect: experiment.max_num_steps: 'inf' is not a finite number
+# where: --set experiment.max_num_steps
+# set: experiment.max_num_steps=.inf
+components:
+  src: {type: ConstantTorque, params: {tau_constant: 1 N*m}}
+  J1: {type: Inertia, params: {J: 0.15 kg*m^2}}
+connections:
+  - [src.flange, J1.flange_a]
+experiment: {stop_time: 0.1 s}

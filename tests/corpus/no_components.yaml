@@ -1,0 +1,4 @@
+# expect: the netlist has no components
+# line: 3
+components: {}
+connections: []

@@ -1,0 +1,8 @@
+# expect: experiment.output_interval must be > 0
+# line: 8
+components:
+  src: {type: ConstantTorque, params: {tau_constant: 1 N*m}}
+  J1: {type: Inertia, params: {J: 0.15 kg*m^2}}
+connections:
+  - [src.flange, J1.flange_a]
+experiment: {stop_time: 1 s, output_interval: 0 s}

@@ -1,0 +1,8 @@
+# expect: experiment.rtol must be > 0 and <= 1, not '-1'
+# line: 8
+components:
+  src: {type: ConstantTorque, params: {tau_constant: 1 N*m}}
+  J1: {type: Inertia, params: {J: 0.15 kg*m^2}}
+connections:
+  - [src.flange, J1.flange_a]
+experiment: {stop_time: 1 s, rtol: -1}
