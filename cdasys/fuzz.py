@@ -44,6 +44,8 @@ from typing import Any
 
 import yaml
 
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 MODELS = Path(__file__).resolve().parent.parent / "models"
 #: (main file, the files it reads) relative to models/
 EXAMPLES = [
@@ -109,7 +111,8 @@ class Outcome:
 
 def _scalars(text: str) -> list[Any]:
     try:
-        return [t for t in yaml.scan(text) if isinstance(t, yaml.ScalarToken)]
+        return [t for t in yaml.scan(text, Loader=_LOADER)
+                if isinstance(t, yaml.ScalarToken)]
     except (yaml.YAMLError, RecursionError):
         return []
 
@@ -187,7 +190,7 @@ def _pick(rng: random.Random, d: Any) -> tuple[Any, Any] | None:
 
 def _tree_op(rng: random.Random, text: str) -> tuple[str, str]:
     try:
-        doc = yaml.safe_load(text) if len(text) < 100_000 else None
+        doc = yaml.load(text, Loader=_LOADER) if len(text) < 100_000 else None
     except (yaml.YAMLError, RecursionError):
         return _char_op(rng, text)
     if not isinstance(doc, dict):
@@ -266,7 +269,7 @@ def _tree_op(rng: random.Random, text: str) -> tuple[str, str]:
     elif op == "library":
         doc["library"] = rng.choice([["nope.py"], ["lib"], "x.py", [1], ["lib/"]])
     try:
-        return yaml.safe_dump(doc, sort_keys=False, allow_unicode=True), how
+        return yaml.dump(doc, Dumper=_DUMPER, sort_keys=False, allow_unicode=True), how
     except (yaml.YAMLError, RecursionError):
         return text, "undumpable"
 
@@ -324,7 +327,11 @@ def mutate(rng: random.Random, text: str) -> tuple[str, str]:
     hows = []
     for _ in range(1 if rng.random() < 0.7 else 2):
         op = rng.choices([o for o, _ in OPS], [w for _, w in OPS])[0]
-        text, how = op(rng, text)
+        try:
+            text, how = op(rng, text)
+        except Exception:  # noqa: BLE001 - the generator's own parse of a mutant
+            op = _char_op
+            text, how = op(rng, text)
         hows.append(f"{op.__name__[1:]}: {how}")
     return text, "; ".join(hows)
 
@@ -479,8 +486,6 @@ def main(argv: list[str] | None = None) -> int:
                   f"{o.message[:300]}", flush=True)
         elif a.show and o.kind == "error":
             print(o.message[:200])
-        done = len(bad) + 1
-        del done
 
     outs = campaign(a.mutants, n_engine, a.seed, a.limit, a.compile_engine, report)
     print(summary(outs, time.perf_counter() - t0))

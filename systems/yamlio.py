@@ -29,6 +29,8 @@ MAX_DEPTH = 32
 MAX_NODES = 100_000
 MAX_SCALAR = 100_000
 MAX_INT_DIGITS = 18
+#: libyaml's composer when it is there (the nesting is bounded before it runs)
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _MAP_TAG = "tag:yaml.org,2002:map"
 _SEQ_TAG = "tag:yaml.org,2002:seq"
 
@@ -217,7 +219,7 @@ def parse_yaml(text: str, name: str, empty: str = "the file is empty") -> Any:
                            f"{MAX_FILE_BYTES})", f"{name}:1")
     _check_depth(text, name)
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        node = yaml.compose(text, Loader=_LOADER)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark else 1
