@@ -151,13 +151,14 @@ def _no_reference(flat: FlatSystem) -> CompileError | None:
         kind = next((flat.ports[p].kind for p in flat.ports  # type: ignore[attr-defined]
                      if flat.ports[p].component in group and  # type: ignore[attr-defined]
                      flat.ports[p].connector is not None), "port")  # type: ignore
-        ground = "a Ground" if kind == "electrical pin" else "a component that fixes it"
+        hint = (f"connect a Ground to one of the pins, e.g. [{order[0]}.n, ground.p]"
+                if kind == "electrical pin" else
+                "connect them to the rest of the model, or hold one port with a component "
+                "that fixes it (e.g. Fixed)")
         return BalanceError(
             f"the {kind}s of {', '.join(_type(flat, c) for c in order[:6])} have no "
             "reference potential: every equation there holds only differences, so the "
-            "potentials are not determined",
-            where=order[0], hint=f"connect {ground} to one of the ports, e.g. "
-                                 f"[{order[0]}.<port>, ground.p]")
+            "potentials are not determined", where=order[0], hint=hint)
     return None
 
 

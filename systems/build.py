@@ -98,7 +98,10 @@ def _unit_text(q: Any, where: str) -> tuple[Any, str]:
         raise NetlistError(str(exc), where) from None
 
 
-MAX_SIZE = 100_000  # a count of ports or table values given as a parameter
+#: the largest port array, and the largest table, a parameter may size (bounded build
+#: and compile time: docs/robustness.md)
+MAX_PORTS = 256
+MAX_TABLE = 20_000
 
 
 def convert_value(comp: str, tname: str, pname: str, decl: Parameter, value: Any,
@@ -271,16 +274,17 @@ def _start_value(spec: ComponentSpec, k: str, vd: Any, v: Any, w: str) -> Any:
 
 def _check_structure(spec: ComponentSpec, cls: type[Component], values: dict[str, Any]
                      ) -> None:
-    """Structural parameters that size ports and tables count from 1 to MAX_SIZE, and a
-    text parameter that is the unit of other declarations is a unit."""
+    """Structural parameters that size ports and tables count from 1 (to MAX_PORTS or
+    MAX_TABLE), and a text parameter that is the unit of other declarations is a unit."""
     for d in cls.declarations.values():
         size = getattr(d, "size", None)
         if isinstance(size, str) and size in values:
             n = values[size]
-            if isinstance(n, int) and not isinstance(n, bool) and not 1 <= n <= MAX_SIZE:
+            top = MAX_PORTS if isinstance(d, Port) else MAX_TABLE
+            if isinstance(n, int) and not isinstance(n, bool) and not 1 <= n <= top:
                 w = spec.params.get(size, (None, spec.where))[1]
                 raise NetlistError(f"{spec.path} ({spec.type}), parameter {size} must be "
-                                   f"from 1 to {MAX_SIZE}, got {n}", w)
+                                   f"from 1 to {top}, got {n}", w)
         unit = getattr(d, "unit", None)
         for ref in re.findall(r"@(\w+)", unit) if isinstance(unit, str) else []:
             u = values.get(ref)
@@ -345,9 +349,10 @@ def _port_ref(r: str, specs: dict[str, ComponentSpec], classes: dict[str, type[C
     if not is_array and idx is not None:
         raise NetlistError(f"'{clip(r)}': {port} is a single port, not an array", where)
     if idx is not None:
-        if idx < 1 or idx > MAX_SIZE:
-            raise NetlistError(f"'{clip(r)}': port arrays count from 1 to at most "
-                               f"{MAX_SIZE}", where)
+        top = MAX_PORTS if isinstance(decl, Port) else MAX_TABLE
+        if idx < 1 or idx > top:
+            raise NetlistError(f"'{clip(r)}': port arrays count from 1 to at most {top}",
+                               where)
         if isinstance(decl, (RealInput, RealOutput)) and idx > decl.size:
             raise NetlistError(f"'{clip(r)}': {port} has {decl.size} elements", where)
         key = (comp, port)

@@ -12,18 +12,19 @@ an exposed port is checked against its component's ports when the types are know
 
 from __future__ import annotations
 
+import graphlib
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from .expressions import evaluate, valued
+from .expressions import REF, evaluate, valued
 from .overlay import item_where, load_document, normal_ref, where_of
 from .yamlio import LDict, NetlistError, clip, did_you_mean
 
 COMPONENT_KEYS = {"type", "params", "start", "description"}
 PARAMETER_KEYS = {"default", "description"}
-MAX_COMPONENTS = 5000
+MAX_COMPONENTS = 2000
 _NAME = re.compile(r"[A-Za-z_]\w*")
 _DOTTED = re.compile(r"[A-Za-z_]\w*(?:\.[A-Za-z_]\w*)*")
 
@@ -157,10 +158,21 @@ def _environment(doc: LDict, overrides: Overrides, prefix: str,
         o = overrides.take(prefix + n)
         if o is not None:
             env[n] = o
-    for n in list(env):
-        v, w = env[n]
-        if isinstance(v, str) and re.search(rf"\$\{{?{n}\b", v):
+    deps: dict[str, set[str]] = {}
+    for n, (v, w) in env.items():
+        refs = {m.group(1) or m.group(2) for m in REF.finditer(v)} if isinstance(v, str) \
+            else set()
+        if n in refs:
             raise NetlistError(f"parameter {n} refers to itself: '{clip(v)}'", w)
+        deps[n] = refs & set(env)
+    try:
+        order = list(graphlib.TopologicalSorter(deps).static_order())
+    except graphlib.CycleError as exc:
+        cycle = exc.args[1]
+        raise NetlistError(f"parameters {' -> '.join(cycle)} refer to each other in a "
+                           "circle", env[cycle[0]][1], "give one of them a value") from None
+    for n in order:
+        v, w = env[n]
         env[n] = (evaluate(v, {k: env[k] for k in env if k != n}, w), w)
     return env
 

@@ -20,6 +20,7 @@ from cdasys.components.base import ComponentError
 from cdasys.solver import Compiled, Experiment, Result, Simulator, compile_model
 from cdasys.solver.diagnose import check_compiled, explain_failure
 from cdasys.solver.flatten import CompileError
+from cdasys.solver.simulate import select_outputs
 
 from .build import build_graph, load_library
 from .experiment import EXPERIMENT_KEYS, check_experiment, parse_experiment, setting
@@ -172,6 +173,18 @@ class Model:
             raise NetlistError("experiment.solver cvodes cannot take the algebraic loop "
                                f"variables {', '.join(comp.dae.z[:4])}",
                                wheres.get("solver", at), "use solver: idas or auto")
+        unmatched = [pat for pat in exp.outputs if pat != "*" and
+                     not select_outputs(comp.dae.names, [pat])]
+        if unmatched:
+            head = unmatched[0].split(".")[0] + "."
+            same = {n for n in comp.dae.names if n.startswith(head)}
+            hint = did_you_mean(unmatched[0], same) if same else None
+            verb = "matches" if len(unmatched) == 1 else "match"
+            note = (f"{wheres.get('outputs', at)}: experiment.outputs: "
+                    f"{', '.join(repr(p) for p in unmatched[:4])} {verb} no variable of "
+                    "the model" + (f" ({hint})" if hint else ""))
+            if note not in self.warnings:
+                self.warnings.append(note)
         for path, c in comp.components.items():
             if exp.domain != "crank" and c.crank_events():
                 raise NetlistError(f"{path} has crank-angle events: run it in the crank "

@@ -260,6 +260,9 @@ def load_yaml(path: str | Path, display: str | None = None) -> Any:
             raise NetlistError(f"the file is too large for a netlist ({p.stat().st_size} "
                                f"bytes, at most {MAX_FILE_BYTES})", f"{name}:1")
         text = p.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
+    except UnicodeDecodeError as exc:
+        raise NetlistError(f"the file is not text (UTF-8): {clip(exc, 100)}",
+                           f"{name}:1") from None
+    except OSError as exc:
         raise NetlistError(f"cannot read {name}: {clip(exc, 120)}") from None
     return parse_yaml(text, name)

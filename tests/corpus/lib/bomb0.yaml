@@ -1,0 +1,2 @@
+components:
+  J: {type: Inertia, params: {J: 1 kg*m^2}}

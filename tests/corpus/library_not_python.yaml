@@ -1,0 +1,9 @@
+# expect: corpus/lib/base.yaml is not a Python file (.py)
+# line: 3
+library: [lib/base.yaml]
+components:
+  src: {type: ConstantTorque, params: {tau_constant: 1 N*m}}
+  J1: {type: Inertia, params: {J: 0.15 kg*m^2}}
+connections:
+  - [src.flange, J1.flange_a]
+experiment: {stop_time: 0.1 s}
