@@ -61,7 +61,7 @@ ENGINES = [
     ("examples/na_variant.yaml", ["lib/engine_base.yaml", "lib/cylinder_unit.yaml"]),
 ]
 OUTCOMES = ("accepted", "error", "unlocated", "multiline", "internal", "hang")
-LOCATED = re.compile(r"^(?:error|warning): (?:[^\s:]+:\d+|--set [^\s:]+|--set '.*?'): ")
+LOCATED = re.compile(r"^(?:error|warning): (?:[^\s:]+:[1-9]\d*|--set [^\s:]+|--set '.*?'): ")
 
 HOSTILE = [
     ".inf", "-.inf", ".nan", "1e400", "-1e400", "Infinity kg*m^2", "nan s", "inf s", "0",
