@@ -19,7 +19,7 @@ import traceback
 from pathlib import Path
 from types import TracebackType
 
-from cdasys.solver.flatten import USER_MODULE_PREFIX
+from cdasys.solver.usercode import USER_MODULE_PREFIX
 
 #: exit code of an internal error (sysexits.h EX_SOFTWARE)
 INTERNAL = 70

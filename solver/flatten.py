@@ -15,7 +15,6 @@ import sys
 import traceback
 from collections.abc import Iterable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import casadi as ca
@@ -41,6 +40,7 @@ from cdasys.components.base import (
 )
 
 from .flat import ConnectionSet, Eq, FlatSystem, Var
+from .usercode import user_call
 
 
 class CompileError(Exception):
@@ -87,34 +87,6 @@ def split_port(ref: str) -> tuple[str, str]:
 
 
 # ----------------------------------------------------------------------- 0. unit check
-
-
-USER_MODULE_PREFIX = "cdasys_user_"
-
-
-def user_call(comp: Component | tuple[type, str], method: str, call: Any, *args: Any) -> Any:
-    """Call a component's own code (`comp`, or its (class, name) before it exists); for
-    a component of a user's library (a netlist's `library:`), an exception it raises
-    becomes a ComponentError naming the component and the line of the library file. The
-    library components of cdasys are not wrapped: an exception there is a bug of cdasys
-    and stays one."""
-    cls, name = comp if isinstance(comp, tuple) else (type(comp), comp.name)
-    if not cls.__module__.startswith(USER_MODULE_PREFIX):
-        return call(*args)
-    try:
-        return call(*args)
-    except (ComponentError, pint.DimensionalityError, fn.DimensionMismatch,
-            pint.OffsetUnitCalculusError):
-        raise
-    except Exception as exc:  # noqa: BLE001 - the user's code, said as such
-        tb = traceback.extract_tb(exc.__traceback__)
-        src = sys.modules[cls.__module__].__file__
-        line = next((f"{Path(fr.filename).name}:{fr.lineno}" for fr in reversed(tb)
-                     if fr.filename == src), Path(str(src)).name)
-        what = f"{type(exc).__name__}: {' '.join(str(exc).split())[:120]}"
-        raise ComponentError(f"{name} ({cls.__name__}): its {method}() raised "
-                             f"{what} at {line}", where=name,
-                             hint="fix the component in its library file") from None
 
 
 def _si_quantity(value: Any, unit_text: str) -> Any:

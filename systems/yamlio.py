@@ -91,26 +91,26 @@ def _line(node: yaml.Node) -> int:
 
 
 def _check_depth(text: str, name: str) -> None:
-    """Refuse deep nesting on the event stream (the composer is recursive): libyaml's
-    parser when it is there (fast), the pure-Python one when libyaml gives up."""
-    loaders = [yaml.SafeLoader]
-    if getattr(yaml, "CSafeLoader", None) is not None:
-        loaders.insert(0, yaml.CSafeLoader)
-    for loader in loaders:
-        depth = 0
-        try:
-            for ev in yaml.parse(text, Loader=loader):
-                if isinstance(ev, yaml.CollectionStartEvent):
-                    depth += 1
-                    if depth > MAX_DEPTH:
-                        raise NetlistError(
-                            f"lists and mappings nest deeper than {MAX_DEPTH} levels",
-                            f"{name}:{ev.start_mark.line + 1}", "flatten the structure")
-                elif isinstance(ev, yaml.CollectionEndEvent):
-                    depth -= 1
-            return
-        except yaml.YAMLError:
-            continue  # the composer reports the syntax error with its line
+    """Refuse deep nesting on the event stream (the composer is recursive); libyaml's
+    parser when it is there (it gives up itself at 1000 levels: said as ours)."""
+    depth = 0
+    try:
+        for ev in yaml.parse(text, Loader=_LOADER):
+            if isinstance(ev, yaml.CollectionStartEvent):
+                depth += 1
+                if depth > MAX_DEPTH:
+                    raise NetlistError(
+                        f"lists and mappings nest deeper than {MAX_DEPTH} levels",
+                        f"{name}:{ev.start_mark.line + 1}", "flatten the structure")
+            elif isinstance(ev, yaml.CollectionEndEvent):
+                depth -= 1
+    except yaml.MarkedYAMLError as exc:
+        if "nesting depth" in str(exc.problem or "") and exc.problem_mark is not None:
+            raise NetlistError(f"lists and mappings nest deeper than {MAX_DEPTH} levels",
+                               f"{name}:{exc.problem_mark.line + 1}",
+                               "flatten the structure") from None
+    except yaml.YAMLError:
+        pass  # the composer reports the syntax error with its line
 
 
 def _check_size(root: yaml.Node, name: str) -> None:
