@@ -60,6 +60,9 @@ def _parse_sets(items: list[str]) -> dict[str, Any]:
                            "component.parameter, e.g. J1.J)")
         where = f"--set {k}"
         val = load_value(v, where) if v else None
+        if isinstance(val, dict):
+            raise CliError(f"{where}: '{clip(v)}' is a mapping, not a value (quote it, or "
+                           "write a number with a unit, e.g. 0.2 kg*m^2)")
         out[k] = At(val if not isinstance(val, (dict, list)) or k.endswith("outputs")
                     else v, where)
     return out
@@ -147,8 +150,9 @@ def _run_study(args: argparse.Namespace, model: Any) -> int:
 def cmd_sweep(args: argparse.Namespace) -> int:
     from cdasys.systems.sweep import load_sweep, run_sweep
     sw = load_sweep(args.file)
-    sw.common.update({k: v.value for k, v in
-                      _parse_sets(getattr(args, "set", None) or []).items()})
+    for k, v in _parse_sets(getattr(args, "set", None) or []).items():
+        sw.common[k] = v.value
+        sw.where[k] = v.where
     out = Path(args.out) if args.out else Path("sweeps") / Path(args.file).stem
     print(f"cdasys: sweep {args.file} ({' x '.join(f'{len(v)} {n}' for n, _, v in sw.axes)})"
           f" -> {out}/")

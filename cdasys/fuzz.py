@@ -45,7 +45,8 @@ __all__ = ["ENGINES", "EXAMPLES", "Mutant", "Outcome", "campaign", "check", "mut
            "summary"]
 
 OUTCOMES = ("accepted", "error", "unlocated", "multiline", "internal", "hang")
-LOCATED = re.compile(r"^(?:error|warning): (?:[^\s:]+:[1-9]\d*|--set [^\s:]+|--set '.*?'): ")
+LOCATED = re.compile(r"^(?:error|warning): (?:[^\s:]+:[1-9]\d*|--set [^\s:]+|--set '.*?'|"
+                     r"override [^\s:]+): ")
 
 
 @dataclass

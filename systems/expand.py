@@ -68,9 +68,9 @@ class Overrides:
     """Parameter values set from outside (command line, Python API, a sweep's grid), by
     full name; a value given as `At(value, "file:line")` is reported at that place."""
 
-    def __init__(self, values: dict[str, Any] | None = None, where: str = "--set"):
+    def __init__(self, values: dict[str, Any] | None = None, where: str | None = None):
         self.values: dict[str, tuple[Any, str]] = {
-            k: (v.value, v.where) if isinstance(v, At) else (v, where)
+            k: (v.value, v.where) if isinstance(v, At) else (v, where or f"override {k}")
             for k, v in (values or {}).items()}
         self.used: set[str] = set()
         self.known: set[str] = set()

@@ -49,7 +49,7 @@ class Model:
     def _build(self) -> None:
         ov = {k: v for k, v in self._overrides.items() if not k.startswith("experiment.")}
         exp_ov = {k[len("experiment."):]: (v.value, v.where) if isinstance(v, At) else
-                  (v, "--set") for k, v in self._overrides.items()
+                  (v, f"override {k}") for k, v in self._overrides.items()
                   if k.startswith("experiment.")}
         overrides = Overrides(ov)
         self.expanded = expand(self.doc, overrides)

@@ -126,4 +126,9 @@ def start_value(spec: ComponentSpec, k: str, vd: Any, v: Any, w: str) -> Any:
     si = U.to_si(mag, u)
     if not np.all(np.isfinite(si)):
         raise NetlistError(f"{spec.path}.{k}: start value is not a finite number", w)
+    for bound, bad, word in ((vd.min, np.less, "below its minimum"),
+                             (vd.max, np.greater, "above its maximum")):
+        if bound is not None and np.any(bad(si, bound)):
+            raise NetlistError(f"{spec.path}.{k}: start value {_fmt(mag)} {U.pretty(u)} is "
+                               f"{word} {bound:g} {U.pretty(vd.unit)}", w)
     return si
