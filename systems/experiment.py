@@ -6,12 +6,16 @@ whole number), naming the setting and its file:line."""
 from __future__ import annotations
 
 import math
+import re
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from cdasys.components import units as U
-from cdasys.solver import Experiment
+from cdasys.components.base import Component, SampledBlock
+from cdasys.solver import Compiled, Experiment
+from cdasys.solver.simulate import select_outputs
 
 from .overlay import where_of
 from .yamlio import NetlistError, clip, did_you_mean
@@ -137,8 +141,11 @@ def parse_experiment(doc: Any, overrides: dict[str, tuple[Any, str]]) -> Experim
 
 def check_experiment(exp: Experiment, default_where: str) -> None:
     """The settings together: a time span that is one, a crank-domain run that has an
-    end and a crank angle, no setting of the other domain."""
+    end and a crank angle. A setting of the other domain is not used: said in
+    `exp.notes` (warnings, "file:line: ...")."""
     wheres: dict[str, str] = getattr(exp, "wheres", {})
+    notes: list[str] = []
+    exp.notes = notes  # type: ignore[attr-defined]
 
     def at(*keys: str) -> str:
         return next((wheres[k] for k in keys if k in wheres), default_where)
@@ -156,9 +163,9 @@ def check_experiment(exp: Experiment, default_where: str) -> None:
                                at("domain"), "e.g. cycles: 10")
         for k in ("output_interval", "stop_time"):
             if k in given:
-                raise NetlistError(f"experiment.{k} is a time-domain setting, and this "
-                                   "experiment runs in the crank domain", at(k),
-                                   "use output_angle, and cycles or stop_angle")
+                notes.append(f"{at(k)}: experiment.{k} is not used: it is a time-domain "
+                             "setting, and this experiment runs in the crank domain (use "
+                             "output_angle, and cycles or stop_angle)")
         cycles = getattr(exp, "cycles", None)
         step = exp.output_angle or math.radians(1.0)
         if cycles is not None and cycles * 4 * math.pi / step > 1e7:
@@ -169,9 +176,9 @@ def check_experiment(exp: Experiment, default_where: str) -> None:
         return
     for k in ("stop_angle", "output_angle", "cycles"):
         if k in given:
-            raise NetlistError(f"experiment.{k} is a crank-domain setting, and this "
-                               "experiment runs in the time domain", at(k),
-                               "set domain: crank and crank: <crank angle variable>")
+            notes.append(f"{at(k)}: experiment.{k} is not used: it is a crank-domain "
+                         "setting, and this experiment runs in the time domain (set "
+                         "domain: crank and crank: <crank angle variable>)")
     if exp.stop_time is None or exp.stop_time <= exp.start_time:
         raise NetlistError(f"experiment.stop_time ({exp.stop_time:g} s) must be after "
                            f"start_time ({exp.start_time:g} s)",
@@ -181,3 +188,95 @@ def check_experiment(exp: Experiment, default_where: str) -> None:
         raise NetlistError(f"experiment.output_interval ({exp.output_interval:g} s) gives "
                            f"more than 10 million output points over {span:g} s",
                            at("output_interval"), "give a longer interval")
+
+
+def _at(exp: Experiment, *keys: str) -> str | None:
+    wheres: dict[str, str] = getattr(exp, "wheres", {})
+    return next((wheres[k] for k in keys if k in wheres), None)
+
+
+def experiment_against_components(exp: Experiment, components: dict[str, Component],
+                                  place: Callable[[str | None], str]) -> None:
+    """What the experiment needs of the components, before any maths: the crank angle a
+    variable of a component, sampled blocks and crank events in the right domain."""
+    at = _at(exp, "crank", "domain") or place(None)
+    if exp.domain == "crank" and exp.crank:
+        _crank_names_a_variable(exp.crank, components, at)
+    for path, c in components.items():
+        if isinstance(c, SampledBlock) and c.clock_domain != exp.domain:
+            raise NetlistError(
+                f"sampled block {path} has a {c.clock_domain} period but the experiment "
+                f"runs in the {exp.domain} domain", place(path),
+                "set experiment.domain: crank and experiment.crank" if
+                exp.domain == "time" else "give its period in crank degrees")
+        if exp.domain != "crank" and c.crank_events():
+            raise NetlistError(f"{path} has crank-angle events: run it in the crank domain",
+                               place(path), "set experiment.domain: crank and "
+                               "experiment.crank")
+
+
+def _crank_names_a_variable(name: str, components: dict[str, Component], at: str) -> None:
+    """`component.variable` or `component.port.field` (the component being the longest
+    prefix of the name that is one)."""
+    parts = name.split(".")
+    heads = [".".join(parts[:i]) for i in range(len(parts) - 1, 0, -1)]
+    comp = next((h for h in heads if h in components), None)
+    hint = "name the angle of the crank's inertia, e.g. crank.phi"
+    if comp is None:
+        raise NetlistError(f"experiment.crank '{clip(name)}': no component "
+                           f"'{clip(heads[-1] if heads else name)}'", at,
+                           did_you_mean(heads[-1] if heads else name, set(components))
+                           or hint)
+    c = components[comp]
+    rest = name[len(comp) + 1:]
+    fields = {f"{p}.{f}" for p, d in c.port_decls().items()
+              for f in getattr(getattr(d, "connector", None), "fields", {})}
+    port_rest = re.sub(r"\[\d+\]", "", rest)
+    if rest not in c.var_decls() and port_rest not in fields:
+        raise NetlistError(f"experiment.crank '{clip(name)}': {comp} has no variable "
+                           f"'{clip(rest)}'", at,
+                           did_you_mean(rest, set(c.var_decls()) | fields) or hint)
+
+
+def experiment_against_compiled(exp: Experiment, comp: Compiled,
+                                place: Callable[[str | None], str]) -> list[str]:
+    """What the experiment needs of the compiled model: the crank angle a state (its
+    stop angle after its start), the solver able to take the model; warnings for
+    outputs that match nothing. Sets the stop angle of a run given in cycles."""
+    at = _at(exp, "crank", "domain") or place(None)
+    if exp.domain == "crank":
+        al = comp.flat.aliases.get(exp.crank or "")
+        if al is not None and al[0] > 0:
+            exp.crank = al[1]  # the state that the crank angle is an alias of
+        if exp.crank not in comp.dae.x:
+            raise NetlistError(f"experiment.crank '{exp.crank}' is not a state of the "
+                               "model", at, did_you_mean(exp.crank, set(comp.dae.x)) or
+                               "name the angle of the crank's inertia, e.g. crank.phi")
+        unit = comp.dae.units.get(exp.crank, "1")
+        if not U.is_angle(unit):
+            raise NetlistError(f"experiment.crank '{exp.crank}' is in {U.pretty(unit)}, not "
+                               "an angle", at, "name the angle of the crank's inertia, e.g. "
+                               "crank.phi")
+        k = comp.dae.x.index(exp.crank)
+        if getattr(exp, "cycles", None):
+            exp.stop_angle = float(comp.dae.x0[k]) + exp.cycles * 4 * math.pi
+        elif exp.stop_angle is not None and exp.stop_angle <= comp.dae.x0[k]:
+            raise NetlistError(f"experiment.stop_angle ({math.degrees(exp.stop_angle):g} "
+                               f"deg) is not after the start angle of {exp.crank} "
+                               f"({math.degrees(comp.dae.x0[k]):g} deg)",
+                               _at(exp, "stop_angle") or at)
+    if exp.solver == "cvodes" and not comp.dae.is_ode:
+        raise NetlistError("experiment.solver cvodes cannot take the algebraic loop "
+                           f"variables {', '.join(comp.dae.z[:4])}",
+                           _at(exp, "solver") or at, "use solver: idas or auto")
+    unmatched = [pat for pat in exp.outputs if pat != "*" and
+                 not select_outputs(comp.dae.names, [pat])]
+    if not unmatched:
+        return []
+    head = unmatched[0].split(".")[0] + "."
+    same = {n for n in comp.dae.names if n.startswith(head)}
+    hint = did_you_mean(unmatched[0], same) if same else None
+    verb = "matches" if len(unmatched) == 1 else "match"
+    return [f"{_at(exp, 'outputs') or at}: experiment.outputs: "
+            f"{', '.join(repr(p) for p in unmatched[:4])} {verb} no variable of the model"
+            + (f" ({hint})" if hint else "")]

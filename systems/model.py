@@ -9,7 +9,6 @@
 
 from __future__ import annotations
 
-import math
 import re
 from pathlib import Path
 from typing import Any
@@ -20,11 +19,17 @@ from cdasys.components.base import ComponentError
 from cdasys.solver import Compiled, Experiment, Result, Simulator, compile_model
 from cdasys.solver.diagnose import check_compiled, explain_failure
 from cdasys.solver.flatten import CompileError
-from cdasys.solver.simulate import select_outputs
 
 from .build import build_graph, load_library
-from .experiment import EXPERIMENT_KEYS, check_experiment, parse_experiment, setting
-from .netlist import At, Overrides, did_you_mean, expand, load_document
+from .experiment import (
+    EXPERIMENT_KEYS,
+    check_experiment,
+    experiment_against_compiled,
+    experiment_against_components,
+    parse_experiment,
+    setting,
+)
+from .netlist import At, Overrides, expand, load_document
 from .overlay import where_of
 from .yamlio import NetlistError
 
@@ -66,6 +71,8 @@ class Model:
             self.expanded, where_of(self.doc, "components") if "components" in self.doc
             else f"{self.path}:1")
         self.experiment = parse_experiment(self.doc.get("experiment"), exp_ov)
+        self.warnings = list(getattr(self.experiment, "notes", []))
+        experiment_against_components(self.experiment, self.components, self._place)
         self.description = str(self.doc.get("description") or "")
         self._compiled: Compiled | None = None
 
@@ -105,7 +112,7 @@ class Model:
                 notes = check_compiled(comp)
             except CompileError as exc:
                 raise self._located(exc) from None
-            self.warnings = [f"{self._place(n.where)}: {n.message}" for n in notes]
+            self.warnings += [f"{self._place(n.where)}: {n.message}" for n in notes]
             self._compiled = comp
         return self._compiled
 
@@ -141,55 +148,13 @@ class Model:
             base.stop_angle = None
         base.wheres = wheres  # type: ignore[attr-defined]
         check_experiment(base, str(self.path))
+        self.warnings += [n for n in getattr(base, "notes", []) if n not in self.warnings]
         return base
 
     def _experiment_against(self, exp: Experiment, comp: Compiled) -> None:
-        wheres = getattr(exp, "wheres", {})
-        at = wheres.get("crank") or wheres.get("domain") or f"{self.path}:1"
-        if exp.domain == "crank":
-            al = comp.flat.aliases.get(exp.crank or "")
-            if al is not None and al[0] > 0:
-                exp.crank = al[1]  # the state that the crank angle is an alias of
-            if exp.crank not in comp.dae.x:
-                raise NetlistError(f"experiment.crank '{exp.crank}' is not a state of the "
-                                   "model", at, did_you_mean(exp.crank, set(comp.dae.x)) or
-                                   "name the angle of the crank's inertia, e.g. crank.phi")
-            k = comp.dae.x.index(exp.crank)
-            if getattr(exp, "cycles", None):
-                exp.stop_angle = float(comp.dae.x0[k]) + exp.cycles * 4 * math.pi
-            elif exp.stop_angle is not None and exp.stop_angle <= comp.dae.x0[k]:
-                raise NetlistError(f"experiment.stop_angle ({math.degrees(exp.stop_angle):g}"
-                                   f" deg) is not after the start angle of {exp.crank} "
-                                   f"({math.degrees(comp.dae.x0[k]):g} deg)",
-                                   wheres.get("stop_angle", at))
-        for path, blk in comp.flat.blocks.items():  # type: ignore[attr-defined]
-            if blk.clock_domain != exp.domain:
-                raise NetlistError(
-                    f"sampled block {path} has a {blk.clock_domain} period but the "
-                    f"experiment runs in the {exp.domain} domain", self._place(path),
-                    "set experiment.domain: crank and experiment.crank" if
-                    exp.domain == "time" else "give its period in crank degrees")
-        if exp.solver == "cvodes" and not comp.dae.is_ode:
-            raise NetlistError("experiment.solver cvodes cannot take the algebraic loop "
-                               f"variables {', '.join(comp.dae.z[:4])}",
-                               wheres.get("solver", at), "use solver: idas or auto")
-        unmatched = [pat for pat in exp.outputs if pat != "*" and
-                     not select_outputs(comp.dae.names, [pat])]
-        if unmatched:
-            head = unmatched[0].split(".")[0] + "."
-            same = {n for n in comp.dae.names if n.startswith(head)}
-            hint = did_you_mean(unmatched[0], same) if same else None
-            verb = "matches" if len(unmatched) == 1 else "match"
-            note = (f"{wheres.get('outputs', at)}: experiment.outputs: "
-                    f"{', '.join(repr(p) for p in unmatched[:4])} {verb} no variable of "
-                    "the model" + (f" ({hint})" if hint else ""))
+        for note in experiment_against_compiled(exp, comp, self._place):
             if note not in self.warnings:
                 self.warnings.append(note)
-        for path, c in comp.components.items():
-            if exp.domain != "crank" and c.crank_events():
-                raise NetlistError(f"{path} has crank-angle events: run it in the crank "
-                                   "domain", self._place(path),
-                                   "set experiment.domain: crank and experiment.crank")
 
     def simulator(self, **settings: Any) -> Simulator:
         exp = self.experiment_with(**settings) if settings else self.experiment

@@ -1,5 +1,6 @@
-# expect: experiment.output_angle is a crank-domain setting
-# line: 8
+# exit: 0
+# warn: experiment.output_angle is not used: it is a crank-domain setting
+# line: 9
 components:
   src: {type: ConstantTorque, params: {tau_constant: 1 N*m}}
   J1: {type: Inertia, params: {J: 0.15 kg*m^2}}
