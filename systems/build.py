@@ -35,7 +35,7 @@ from cdasys.solver.usercode import USER_MODULE_PREFIX, user_call
 
 from .netlist import ComponentSpec, Expanded, did_you_mean
 from .values import MAX_PORTS, MAX_TABLE, convert_value, start_value, unit_text
-from .yamlio import NetlistError, clip
+from .yamlio import NetlistError, clip, path_kind
 
 _PORT = re.compile(r"^([A-Za-z_]\w*)(?:\[(\d{1,9})\])?$")
 
@@ -46,10 +46,11 @@ def load_library(path: Path, where: str) -> None:
     This runs the file's code: a netlist from someone else can run anything
     (docs/netlist.md, `cdasys check --safe`). A failure in the file is reported at the
     netlist line that names it, with the file's own line."""
-    if not path.exists():
+    kind = path_kind(path)
+    if kind in ("missing", "bad"):
         raise NetlistError(f"library file not found: {clip(path)}", where,
                            "the path is relative to the netlist that names it")
-    if not path.is_file() or path.suffix != ".py":
+    if kind != "file" or path.suffix != ".py":
         raise NetlistError(f"library {clip(path)} is not a Python file (.py)", where)
     name = USER_MODULE_PREFIX + re.sub(r"\W", "_", str(path.resolve()))
     if name in sys.modules:

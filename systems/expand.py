@@ -20,7 +20,7 @@ from typing import Any, NamedTuple
 
 from .expressions import REF, evaluate, valued
 from .overlay import item_where, load_document, normal_ref, where_of
-from .yamlio import LDict, NetlistError, clip, did_you_mean
+from .yamlio import LDict, NetlistError, clip, did_you_mean, path_kind
 
 COMPONENT_KEYS = {"type", "params", "start", "description"}
 PARAMETER_KEYS = {"default", "description"}
@@ -332,10 +332,11 @@ def _subsystem_file(subsystems: LDict, tname: str, here: Path) -> Path:
     decl_file = w.rsplit(":", 1)[0]
     decl_dir = Path(decl_file).parent if decl_file not in ("?", "") else here
     sub_file = decl_dir / str(subsystems[tname])
-    if not sub_file.exists():
+    kind = path_kind(sub_file)
+    if kind in ("missing", "bad"):
         raise NetlistError(f"subsystem {tname}: no such file {clip(subsystems[tname])}", w,
                            "the path is relative to the file that declares it")
-    if not sub_file.is_file():
+    if kind == "dir":
         raise NetlistError(f"subsystem {tname}: {clip(subsystems[tname])} is a folder, "
                            "not a netlist file", w)
     return sub_file

@@ -14,7 +14,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from .yamlio import LDict, LList, NetlistError, clip, did_you_mean, load_yaml
+from .yamlio import LDict, LList, NetlistError, clip, did_you_mean, load_yaml, path_kind
 
 TOP_KEYS = {"description", "extends", "library", "subsystems", "parameters", "ports",
             "components", "remove", "connections", "disconnect", "experiment",
@@ -202,7 +202,7 @@ def _merge(base: Any, over: Any, deep: set[str] | None = None) -> Any:
 def load_document(path: str | Path, _stack: tuple[str, ...] = ()) -> LDict:
     """A netlist file merged onto the files it extends (relative to its own folder)."""
     p = Path(path)
-    key = str(p.resolve()) if p.exists() else str(p)
+    key = str(p.resolve()) if path_kind(p) == "file" else str(p)
     doc = load_yaml(p, str(path))
     if not isinstance(doc, LDict):
         raise NetlistError("a netlist must be a mapping with components: and connections:",
@@ -217,9 +217,10 @@ def load_document(path: str | Path, _stack: tuple[str, ...] = ()) -> LDict:
     for b in bases:
         bp = p.parent / b
         w = where_of(doc, "extends")
-        if not bp.exists():
+        kind = path_kind(bp)
+        if kind in ("missing", "bad"):
             raise NetlistError(f"extends a file that does not exist: {clip(b)}", w)
-        if not bp.is_file():
+        if kind == "dir":
             raise NetlistError(f"extends {clip(b)}, which is a folder, not a netlist", w)
         bkey = str(bp.resolve())
         if bkey in _stack + (key,):

@@ -9,9 +9,10 @@ Whatever the text, reading it takes bounded time and memory (docs/robustness.md)
 - the file size, the length of a value and the digits of a whole number are limited;
 - lists and mappings nest at most `MAX_DEPTH` levels (counted through aliases, checked
   on the event stream before anything recursive runs);
-- aliases are counted by reference: the size the document would have once every alias
-  is expanded is computed once per anchor, and a document larger than `MAX_NODES` values
-  (an "alias bomb") or an alias inside its own anchor is refused before it is expanded;
+- aliases are taken by reference: the size the document would have once every alias is
+  expanded is computed once per anchor, and a document larger than `MAX_NODES` values
+  (an "alias bomb") or an alias inside its own anchor is refused before anything is
+  built; an alias is then the very value of its anchor (built once, shared);
 - tags that `yaml.safe_load` would refuse or turn into other types (`!!set`, `!!omap`,
   `!foo`) are refused on lists and mappings as they are on plain values.
 """
@@ -26,7 +27,7 @@ import yaml
 
 MAX_FILE_BYTES = 2_000_000
 MAX_DEPTH = 32
-MAX_NODES = 100_000
+MAX_NODES = 50_000
 MAX_SCALAR = 100_000
 MAX_INT_DIGITS = 18
 #: libyaml's composer when it is there (the nesting is bounded before it runs)
@@ -174,20 +175,27 @@ def _scalar(node: yaml.ScalarNode, ctor: yaml.constructor.SafeConstructor, file:
 # ----------------------------------------------------------------------- building
 
 
-def _build(node: yaml.Node, ctor: yaml.constructor.SafeConstructor, file: str) -> Any:
+def _build(node: yaml.Node, ctor: yaml.constructor.SafeConstructor, file: str,
+           memo: dict[int, Any] | None = None) -> Any:
+    """Values with lines; an alias is the value of its anchor, built once and shared
+    (expansion by reference: the work is linear in the text, whatever the aliases)."""
+    memo = {} if memo is None else memo
+    key = id(node)
+    if key in memo:
+        return memo[key]
     if isinstance(node, (yaml.MappingNode, yaml.SequenceNode)):
         want = _MAP_TAG if isinstance(node, yaml.MappingNode) else _SEQ_TAG
         if node.tag != want:
             raise NetlistError(f"the YAML tag '{clip(node.tag, 40)}' is not supported",
                                f"{file}:{_line(node)}", "remove the tag")
     if isinstance(node, yaml.MappingNode):
-        d = LDict()
+        d = memo[key] = LDict()
         d.file, d.line, d.lines = file, _line(node), {}
         for knode, vnode in node.value:
             if knode.tag == "tag:yaml.org,2002:merge":
                 raise NetlistError("YAML merge keys (<<) are not supported",
                                    f"{file}:{_line(knode)}")
-            k = _build(knode, ctor, file)
+            k = _build(knode, ctor, file, memo)
             if isinstance(k, (dict, list)):
                 raise NetlistError("a key must be a plain value", f"{file}:{_line(knode)}")
             try:
@@ -198,14 +206,14 @@ def _build(node: yaml.Node, ctor: yaml.constructor.SafeConstructor, file: str) -
             if k in d:
                 raise NetlistError(f"duplicate key '{clip(k)}'", f"{file}:{_line(knode)}",
                                    f"it is first set at line {d.lines[k]}")
-            d[k] = _build(vnode, ctor, file)
+            d[k] = _build(vnode, ctor, file, memo)
             d.lines[k] = _line(knode)
         return d
     if isinstance(node, yaml.SequenceNode):
-        lst = LList()
+        lst = memo[key] = LList()
         lst.file, lst.line, lst.lines = file, _line(node), []
         for item in node.value:
-            lst.append(_build(item, ctor, file))
+            lst.append(_build(item, ctor, file, memo))
             lst.lines.append(_line(item))
         return lst
     return _scalar(node, ctor, file)
@@ -246,15 +254,27 @@ def load_value(text: str, name: str) -> Any:
         raise
 
 
+def path_kind(p: Path) -> str:
+    """'file', 'dir', 'missing', or 'bad' for a name the system refuses (too long, a NUL
+    byte): a path from a netlist is looked at without an exception."""
+    try:
+        if p.is_file():
+            return "file"
+        return "dir" if p.is_dir() else "missing"
+    except (OSError, ValueError):
+        return "bad"
+
+
 def load_yaml(path: str | Path, display: str | None = None) -> Any:
     """Read a YAML file; NetlistError with file:line on a syntax error, a bound exceeded
     or a missing file."""
     p = Path(path)
     name = display or str(path)
-    if not p.exists():
-        raise NetlistError(f"no such file: {name}", hint="check the path")
-    if p.is_dir():
-        raise NetlistError(f"{name} is a folder, not a netlist file")
+    kind = path_kind(p)
+    if kind in ("missing", "bad"):
+        raise NetlistError(f"no such file: {clip(name, 120)}", hint="check the path")
+    if kind == "dir":
+        raise NetlistError(f"{clip(name, 120)} is a folder, not a netlist file")
     try:
         if p.stat().st_size > MAX_FILE_BYTES:
             raise NetlistError(f"the file is too large for a netlist ({p.stat().st_size} "
