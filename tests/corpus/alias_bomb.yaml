@@ -1,5 +1,5 @@
 # expect: the YAML expands to more than
-# line: 16
+# line: 15
 # A 9-level, 9-way alias bomb: safe_load takes 2 ms, a walk that copies every alias
 # per path took 49 s and 4.4 GB at level 8.
 components:
