@@ -23,7 +23,9 @@ SLACK = 1e-6
 
 
 class Bounds:
-    """The bounded variables of a compiled model and a function evaluating them."""
+    """The bounded variables of a compiled model and how to evaluate them: states are
+    read from the integrator's result, the others by a function of only the symbols
+    they depend on (cheap per output point)."""
 
     def __init__(self, compiled: Any):
         dae, flat = compiled.dae, compiled.flat
@@ -43,25 +45,42 @@ class Bounds:
         self.components = {n: flat.vars[n].component for n in self.names}
         self.types = {n: type(flat.components[c]).__name__
                       for n, c in self.components.items() if c in flat.components}
-        self._f = None
-        if self.names:
-            rows = ca.vertcat(*[dae.exprs[idx[n]] for n in self.names])
-            self._f = ca.Function("bounds", [dae.xs, dae.zs, dae.ps, dae.ds, dae.t], [rows])
+        x_index = {n: i for i, n in enumerate(dae.x)}
+        self.state_rows = [(i, x_index[n]) for i, n in enumerate(self.names) if n in x_index]
+        self.other_rows = [i for i, n in enumerate(self.names) if n not in x_index]
+        self._f: ca.Function | None = None
+        self._pick: list[list[int]] = [[], [], [], []]
         self._maps: dict[int, ca.Function] = {}
+        if self.other_rows:
+            rows = ca.vertcat(*[dae.exprs[idx[self.names[i]]] for i in self.other_rows])
+            used = {s.name() for s in ca.symvar(rows)}
+            groups = (dae.xs, dae.zs, dae.ps, dae.ds)
+            self._pick = [[k for k in range(g.numel()) if g[k].name() in used]
+                          for g in groups]
+            ins = [ca.vertcat(*[g[k] for k in ks]) if ks else ca.SX(0, 1)
+                   for g, ks in zip(groups, self._pick)]
+            self._f = ca.Function("bounds", [*ins, dae.t], [rows])
 
     def values(self, dae: Any, xs: np.ndarray, zs: np.ndarray, ts: np.ndarray,
                d: np.ndarray) -> np.ndarray:
         """The bounded variables (rows) at the points (columns) of a segment; `xs`, `zs`
         scaled by their nominals as the integrator holds them."""
         n = xs.shape[1]
+        out = np.empty((len(self.names), n))
+        for i, k in self.state_rows:
+            out[i] = xs[k] * dae.x_nom[k]
+        if self._f is None:
+            return out
         m = self._maps.get(n)
         if m is None:
-            m = self._maps[n] = self._f.map(n)  # type: ignore[union-attr]
-        nx = len(dae.x)
-        X = xs[:nx] * dae.x_nom[:, None] if nx else np.zeros((0, n))
-        Z = zs * dae.z_nom[:, None] if len(dae.z) else np.zeros((0, n))
+            m = self._maps[n] = self._f.map(n)
+        px, pz, pp, pd = self._pick
+        X = xs[px] * dae.x_nom[px, None] if px else np.zeros((0, n))
+        Z = zs[pz] * dae.z_nom[pz, None] if pz else np.zeros((0, n))
         with np.errstate(all="ignore"):
-            return np.array(m(X, Z, dae.p0, d, np.ravel(ts))).reshape(len(self.names), n)
+            v = np.array(m(X, Z, dae.p0[pp], np.asarray(d)[pd], np.ravel(ts)))
+        out[self.other_rows] = v.reshape(len(self.other_rows), n)
+        return out
 
     def first_violation(self, vals: np.ndarray) -> tuple[int, int] | None:
         """(variable, point) of the first value out of range, or None."""
