@@ -1,16 +1,18 @@
 """The `cdasys` command.
 
-    cdasys run FILE [--out DIR] [--set NAME=VALUE ...] [--compiled]
-    cdasys check FILE [--set ...] [--verbose]
+    cdasys run FILE [--out DIR] [--set NAME=VALUE ...] [--compiled] [--safe]
+    cdasys check FILE [--set ...] [--verbose] [--safe]
     cdasys components [NAME]
-    cdasys graph FILE [--out FILE.png]
+    cdasys graph FILE [--out FILE.png] [--safe]
     cdasys sweep FILE [--out DIR] [--jobs N] [--scheduler ADDRESS] [--set ...]
     cdasys analyze TRACE.csv [--geometry FILE]
     cdasys synth SPEC [--out DIR] [--jobs N] [--scheduler ADDRESS]
     cdasys calibrate DATA [--method lsq|grid|both] [--out DIR] [--jobs N] [--scheduler ...]
 
 Bad input gives one line (file:line: what is wrong (how to fix it)) and exit code 2; a
-failed simulation gives exit code 1 after writing what was computed.
+failed simulation gives exit code 1 after writing what was computed; an error of cdasys
+itself (a bug) says so and gives exit code 70 (cdasys/failures.py). `--safe` imports no
+Python code a netlist names (docs/robustness.md).
 """
 
 from __future__ import annotations
