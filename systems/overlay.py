@@ -16,6 +16,7 @@ from typing import Any
 
 from .yamlio import LDict, LList, NetlistError, clip, did_you_mean, load_yaml, path_kind
 
+_NAME = re.compile(r"[A-Za-z_][\w.\[\]]*")
 TOP_KEYS = {"description", "extends", "library", "subsystems", "parameters", "ports",
             "components", "remove", "connections", "disconnect", "experiment",
             "plots", "summary", "report", "study"}
@@ -138,6 +139,11 @@ def check_sections(doc: LDict) -> None:
         if not isinstance(v, typ) or isinstance(v, bool):
             raise NetlistError(f"'{k}' must be {what}, not {_kind(v)}", where_of(doc, k),
                                f"e.g. {example}")
+        if isinstance(v, dict):
+            for n in v:
+                if not isinstance(n, str) or not _NAME.fullmatch(n):
+                    raise NetlistError(f"{k}: '{clip(n)}' is not a name (letters, digits, "
+                                       "_; dots for an inner component)", where_of(v, n))
         if k in ITEMS:
             _check_items(k, v)
         if k in TEXT_VALUES:
