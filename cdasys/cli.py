@@ -2,9 +2,10 @@
 
     cdasys [--version] [-v|-q] COMMAND ...
     cdasys run FILE [--out DIR [--force]] [--set NAME=VALUE ...] [--csv [SIGNALS]] [--mat]
-    cdasys check FILE [--set ...] [--verbose]
+               [--safe]
+    cdasys check FILE [--set ...] [--verbose] [--safe]
     cdasys components [NAME]
-    cdasys graph FILE [--out FILE.png]          (default: runs/<name>_graph.png)
+    cdasys graph FILE [--out FILE.png] [--safe]  (default: runs/<name>_graph.png)
     cdasys sweep FILE [--out DIR] [--jobs N] [--scheduler ADDRESS] [--set ...]
     cdasys analyze TRACE.csv [--geometry FILE]
     cdasys synth SPEC [--out DIR] [--jobs N] [--scheduler ADDRESS]
@@ -12,7 +13,9 @@
 
 Bad input gives one line (file:line: what is wrong (how to fix it)) and exit code 2; a
 failed simulation gives exit code 1 after writing what was computed, an interrupted one
-(Ctrl-C) exit code 130, also after writing what was computed.
+(Ctrl-C) exit code 130, also after writing what was computed; an error of cdasys itself
+(a bug) says so and gives exit code 70 (cdasys/failures.py). `--safe` imports no Python
+code a netlist names (docs/robustness.md).
 """
 
 from __future__ import annotations
@@ -48,26 +51,41 @@ class CliError(Exception):
 
 
 def _parse_sets(items: list[str]) -> dict[str, Any]:
+    """`--set NAME=VALUE` as overrides, each value read as YAML with the bounds of a
+    netlist and reported at `--set NAME`."""
+    import re
+
+    from cdasys.systems.netlist import At
+    from cdasys.systems.yamlio import clip, load_value
     out: dict[str, Any] = {}
     for it in items or []:
         if "=" not in it:
-            raise CliError(f"--set {it}: write NAME=VALUE, e.g. --set J1.J=\"0.2 kg*m^2\"")
+            raise CliError(f"--set '{clip(it)}': write NAME=VALUE, e.g. --set "
+                           "J1.J=\"0.2 kg*m^2\"")
         k, v = it.split("=", 1)
         k, v = k.strip(), v.strip()
-        if not k:
-            raise CliError(f"--set {it}: the name is empty")
-        import yaml
-        try:
-            val = yaml.safe_load(v) if v else None
-        except yaml.YAMLError:
-            val = v
-        out[k] = val if not isinstance(val, (dict, list)) or k.endswith("outputs") else v
+        if not re.fullmatch(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)*", k):
+            raise CliError(f"--set '{clip(it)}': '{clip(k)}' is not a parameter name (write "
+                           "component.parameter, e.g. J1.J)")
+        where = f"--set {k}"
+        val = load_value(v, where) if v else None
+        if isinstance(val, dict):
+            raise CliError(f"{where}: '{clip(v)}' is a mapping, not a value (quote it, or "
+                           "write a number with a unit, e.g. 0.2 kg*m^2)")
+        out[k] = At(val if not isinstance(val, (dict, list)) or k.endswith("outputs")
+                    else v, where)
     return out
 
 
 def _load(args: argparse.Namespace) -> Any:
     from cdasys.systems.model import load
-    return load(args.file, _parse_sets(getattr(args, "set", None) or []))
+    return load(args.file, _parse_sets(getattr(args, "set", None) or []),
+                libraries=not getattr(args, "safe", False))
+
+
+def _warn(model: Any) -> None:
+    for w in getattr(model, "warnings", []):
+        print(f"warning: {w}", file=sys.stderr)
 
 
 def _run_folder(args: argparse.Namespace) -> Path:
@@ -95,6 +113,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         settings["compiled"] = True
     if args.no_progress or args.quiet:
         settings["progress"] = False
+    model.compile()
+    _warn(model)
     out = _run_folder(args)
     print(f"cdasys: {args.file} -> {out}/")
     t0 = time.perf_counter()
@@ -185,7 +205,9 @@ def _op_text(k: str, v: Any) -> str:
 def cmd_sweep(args: argparse.Namespace) -> int:
     from cdasys.systems.sweep import load_sweep, run_sweep
     sw = load_sweep(args.file)
-    sw.common.update(_parse_sets(getattr(args, "set", None) or []))
+    for k, v in _parse_sets(getattr(args, "set", None) or []).items():
+        sw.common[k] = v.value
+        sw.where[k] = v.where
     out = Path(args.out) if args.out else Path("sweeps") / Path(args.file).stem
     print(f"cdasys: sweep {args.file} ({' x '.join(f'{len(v)} {n}' for n, _, v in sw.axes)})"
           f" -> {out}/")
@@ -249,10 +271,16 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 def cmd_check(args: argparse.Namespace) -> int:
     model = _load(args)
     comp = model.compile()
+    model.check_experiment()
+    _warn(model)
     counts = comp.counts()
     print(f"{args.file}: ok")
     for k, v in counts.items():
         print(f"  {k:16s} {v}")
+    libs = model.libraries_loaded
+    print(f"  {'library code':16s} " + (", ".join(str(p) for p in libs) +
+                                         " (Python code run: trust its source)"
+                                         if libs else "none"))
     if args.verbose:
         print("compile steps:")
         for name, t in comp.timings.items():
@@ -432,6 +460,12 @@ def _worker_options(p: argparse.ArgumentParser, jobs: int = 0,
                         "'dask[distributed]')")
 
 
+def _safe_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--safe", "--no-library", dest="safe", action="store_true",
+                   help="import no Python code: refuse a netlist (or subsystem) that names "
+                        "a library: (a netlist from someone else can run anything)")
+
+
 def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="cdasys", formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -466,11 +500,13 @@ def make_parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true",
                    help="write into a non-empty --out folder (the files of the earlier "
                         "run there are removed)")
+    _safe_option(r)
     r.set_defaults(fn=cmd_run)
     c = sub.add_parser("check", help="validate a netlist and print its size, no simulation")
     c.add_argument("file")
     c.add_argument("--set", action="append", metavar="NAME=VALUE")
     c.add_argument("--verbose", "-v", action="store_true", help="show each compile step")
+    _safe_option(c)
     c.set_defaults(fn=cmd_check)
     k = sub.add_parser("components", help="list component types with ports and parameters")
     k.add_argument("name", nargs="?", help="one type, with its documentation")
@@ -482,6 +518,7 @@ def make_parser() -> argparse.ArgumentParser:
     g.add_argument("file")
     g.add_argument("--out", help="PNG file or folder (default: runs/<name>_graph.png)")
     g.add_argument("--set", action="append", metavar="NAME=VALUE")
+    _safe_option(g)
     g.set_defaults(fn=cmd_graph)
     w = sub.add_parser(
         "sweep", help="run a grid of operating points (local processes or Dask)",
@@ -548,18 +585,47 @@ def make_parser() -> argparse.ArgumentParser:
     return p
 
 
+class _PhaseHandler(logging.StreamHandler):
+    """Phase messages on stderr, held back until the model has passed its checks (the
+    first C compile or integration message): bad input stays one line of error."""
+
+    START = ("C compile", "integration", "study:")
+
+    def __init__(self, stream: Any, hold: bool):
+        super().__init__(stream)
+        self.held: list[logging.LogRecord] | None = [] if hold else None
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if self.held is not None and record.levelno < logging.WARNING:
+            self.held.append(record)
+            if not str(record.msg).startswith(self.START):
+                return
+            held, self.held = self.held, None
+            for r in held:
+                super().emit(r)
+            return
+        super().emit(record)
+
+    def drop(self) -> None:
+        if self.held is not None:
+            self.held = []
+
+
 def setup_logging(verbose: int, quiet: bool) -> None:
     """Messages of the phases (pipeline, C compile, integration, writing) on stderr:
-    INFO by default, WARNING with -q, DEBUG with -vv (with the solver's messages)."""
+    INFO by default, WARNING with -q, DEBUG with -vv (with the solver's messages); at
+    the default level the loading phases are held back until the model passed its
+    checks."""
     level = logging.WARNING if quiet else (logging.DEBUG if verbose >= 2 else logging.INFO)
     logger = logging.getLogger("cdasys")
     logger.setLevel(level)
-    if not any(getattr(h, "_cdasys", False) for h in logger.handlers):
-        h = logging.StreamHandler(sys.stderr)
-        h.setFormatter(logging.Formatter("cdasys: %(message)s"))
-        h._cdasys = True  # type: ignore[attr-defined]
-        logger.addHandler(h)
-        logger.propagate = False
+    for h in [h for h in logger.handlers if getattr(h, "_cdasys", False)]:
+        logger.removeHandler(h)
+    h = _PhaseHandler(sys.stderr, hold=verbose < 1)
+    h.setFormatter(logging.Formatter("cdasys: %(message)s"))
+    h._cdasys = True  # type: ignore[attr-defined]
+    logger.addHandler(h)
+    logger.propagate = False
     for stream in (sys.stdout, sys.stderr):
         try:  # lines appear as they are written, also in a pipe or a file
             stream.reconfigure(line_buffering=True)  # type: ignore[union-attr]
@@ -571,6 +637,7 @@ def main(argv: list[str] | None = None) -> int:
     from cdasys.components.base import ComponentError
     from cdasys.solver.flatten import CompileError
     from cdasys.solver.simulate import SimulationError, SimulationInterrupted
+    from cdasys.systems.run import RunFolderError
     from cdasys.systems.yamlio import NetlistError
     parser = make_parser()
     args = parser.parse_args(argv)
@@ -582,8 +649,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args.fn(args) or 0)
-    except (NetlistError, CompileError, ComponentError, CliError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    except (NetlistError, CompileError, ComponentError, CliError, RunFolderError) as exc:
+        for h in logging.getLogger("cdasys").handlers:
+            if isinstance(h, _PhaseHandler):
+                h.drop()
+        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     except SimulationInterrupted as exc:
         out = getattr(exc, "out", None)
@@ -598,9 +668,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    except (ValueError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    except OSError as exc:
+        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
+    except Exception as exc:  # noqa: BLE001 - told apart: user code, or a bug of cdasys
+        from cdasys.failures import describe
+        msg, code = describe(exc)
+        print(f"error: {msg}", file=sys.stderr)
+        return code
 
 
 if __name__ == "__main__":

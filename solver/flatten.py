@@ -41,6 +41,7 @@ from cdasys.components.base import (
 from cdasys.components.fluid.streams import M_FLOW_SMALL, inflow
 
 from .flat import ConnectionSet, Eq, FlatSystem, Var
+from .usercode import user_call
 
 
 class CompileError(Exception):
@@ -134,7 +135,7 @@ def check_units(comp: Component) -> None:
     src = type(comp)
     with np.errstate(all="ignore"):
         try:
-            eqs = comp.evaluate(values, "check")
+            eqs = user_call(comp, "equations", comp.evaluate, values, "check")
         except (pint.DimensionalityError, fn.DimensionMismatch, pint.OffsetUnitCalculusError
                 ) as exc:
             line, text = _find_line(sys.exc_info()[2], src)
@@ -237,7 +238,7 @@ def _instantiate_one(flat: FlatSystem, path: str, comp: Component) -> None:
     tname = type(comp).__name__
     is_block = isinstance(comp, SampledBlock)
     values: dict[str, Any] = {}
-    comp._starts = comp.start_values()  # type: ignore[attr-defined]
+    comp._starts = user_call(comp, "start_values", comp.start_values)  # type: ignore
     for k, d in comp.param_decls().items():
         v = comp.param.get(k)
         if d.kind in ("real", "array") and not d.structural and v is not None \
@@ -311,7 +312,8 @@ def _instantiate_one(flat: FlatSystem, path: str, comp: Component) -> None:
             sym, names = _syms(ppath, d.size)
             unit = comp.unit_of(d)
             kind = "discrete" if is_block else "output"
-            init = comp.initial_outputs() if is_block else {}
+            init = user_call(comp, "initial_outputs", comp.initial_outputs) if is_block \
+                else {}
             for j, (n, s) in enumerate(zip(names, _elements(sym))):
                 st = float(np.ravel(init.get(k, 0.0))[min(j, np.size(init.get(k, 0.0)) - 1)])
                 flat.add_var(Var(n, s, unit, kind, path, start=st, value=st,
@@ -382,7 +384,8 @@ def _instantiate_one(flat: FlatSystem, path: str, comp: Component) -> None:
             out.append(flat.vars[n].sym)
         return out[0] if len(out) == 1 else ca.vertcat(*out)
 
-    eqs = comp.evaluate(values, "build", der_fn, instream_fn, flat.time)
+    eqs = user_call(comp, "equations", comp.evaluate, values, "build", der_fn, instream_fn,
+                    flat.time)
     count = 0
     for e in eqs:
         lhs, rhs = ca.SX(e.lhs), ca.SX(e.rhs)

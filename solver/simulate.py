@@ -39,6 +39,7 @@ from cdasys.components.base import SampledBlock
 
 from . import failure
 from .blocks import Blocks
+from .bounds import check_bounds
 from .dae import compile_functions, output_function, segment_functions, split_quadratures
 from .events import CrankEvents, EventError
 from .experiment import Experiment, select_outputs
@@ -96,6 +97,12 @@ class Simulator:
         self.run_names = _unique(self._blocks.input_names(dae.names)
                                  + self.events.needed(dae.names)
                                  + ([exp.crank] if exp.domain == "crank" else []))
+        # and the bounded variables that are not states (solver/bounds.py)
+        from .bounds import Bounds
+        self._bounds = Bounds(compiled)
+        self.run_names = _unique(self.run_names + [self._bounds.names[i] for i in
+                                                   self._bounds.other_rows])
+        self.run_rows = {n: i for i, n in enumerate(self.run_names)}
         self.events.index(self.run_names)
         self._blocks.index(self.run_names)
         t0 = _time.perf_counter()
@@ -277,6 +284,8 @@ class Simulator:
                 ts = xs[-1] if crank else cur + grid[1:] * (b - cur)
                 self._store(cur + grid[1:] * (b - cur), np.asarray(ts).ravel(), xs, zs,
                             d_seg)
+                # variable bounds (Variable min/max), solver/bounds.py: the one hook
+                check_bounds(self, xs, zs, ts, cur + grid[1:] * (b - cur), d_seg)
                 state["x"] = xs[:, -1].copy()
                 state["z"] = zs[:, -1].copy() if len(dae.z) else state["z"]
                 t_cur = float(np.ravel(ts)[-1])

@@ -9,97 +9,43 @@
 
 from __future__ import annotations
 
-import math
+import re
 from pathlib import Path
 from typing import Any
 
 import networkx as nx
 
-from cdasys.components import units as U
 from cdasys.components.base import ComponentError
 from cdasys.solver import Compiled, Experiment, Result, Simulator, compile_model
+from cdasys.solver.diagnose import check_compiled, explain_failure
 from cdasys.solver.flatten import CompileError
 
 from .build import build_graph, load_library
-from .netlist import At, Overrides, did_you_mean, expand, load_document
-from .yamlio import LDict, NetlistError
-
-EXPERIMENT_KEYS = {
-    "start_time": "s", "stop_time": "s", "output_interval": "s", "rtol": "1", "atol": "1",
-    "solver": None, "compiled": None, "domain": None, "crank": None, "cycles": "1",
-    "stop_angle": "rad", "output_angle": "rad", "max_num_steps": "1", "outputs": None,
-    "progress": None,
-}
-
-
-def parse_experiment(doc: Any, overrides: dict[str, tuple[Any, str]]) -> Experiment:
-    raw: dict[str, tuple[Any, str]] = {}
-    if doc is not None:
-        if not isinstance(doc, dict):
-            raise NetlistError("experiment: must be a mapping", None)
-        for k, v in doc.items():
-            w = doc.where(k) if isinstance(doc, LDict) else "?"
-            files = getattr(doc, "files", {})
-            if k in files:
-                w = f"{files[k]}:{doc.lines.get(k, 0)}"
-            raw[k] = (v, w)
-    for k, v in overrides.items():
-        raw[k] = v
-    exp = Experiment()
-    for k, (v, w) in raw.items():
-        if k not in EXPERIMENT_KEYS:
-            raise NetlistError(f"unknown experiment setting '{k}'", w,
-                               did_you_mean(k, set(EXPERIMENT_KEYS)) or
-                               f"settings: {', '.join(EXPERIMENT_KEYS)}")
-        unit = EXPERIMENT_KEYS[k]
-        if k in ("solver", "domain", "crank"):
-            if not isinstance(v, str):
-                raise NetlistError(f"experiment.{k} must be text", w)
-            if k == "solver" and v not in ("auto", "cvodes", "idas"):
-                raise NetlistError(f"experiment.solver '{v}' is not auto, cvodes or idas", w)
-            if k == "domain" and v not in ("time", "crank"):
-                raise NetlistError(f"experiment.domain '{v}' is not time or crank", w)
-            setattr(exp, k, v)
-        elif k in ("compiled", "progress"):
-            if isinstance(v, str) and v.lower() in ("true", "false", "yes", "no", "1", "0"):
-                v = v.lower() in ("true", "yes", "1")
-            if not isinstance(v, bool):
-                raise NetlistError(f"experiment.{k} must be true or false", w)
-            setattr(exp, k, v)
-        elif k == "outputs":
-            if isinstance(v, str):
-                v = [v]
-            if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
-                raise NetlistError("experiment.outputs must be a list of names or patterns",
-                                   w)
-            exp.outputs = list(v)
-        else:
-            try:
-                mag, u = U.parse_quantity(v)
-            except U.UnitError as exc:
-                raise NetlistError(f"experiment.{k}: {exc}", w) from None
-            if unit == "s" and not U.same_dimension(u, "s"):
-                raise NetlistError(f"experiment.{k} must be a time, e.g. '1 s', not '{v}'", w)
-            if unit == "rad" and not U.is_angle(u):
-                raise NetlistError(f"experiment.{k} must be an angle, e.g. '720 deg', "
-                                   f"not '{v}'", w)
-            if unit == "1" and u != "1":
-                raise NetlistError(f"experiment.{k} takes a plain number, not '{v}'", w)
-            val = U.to_si(mag, u)
-            if k in ("cycles", "max_num_steps"):
-                val = int(val)
-            setattr(exp, k, val)
-    if getattr(exp, "cycles", None) is not None:
-        exp.domain = exp.domain if "domain" in raw else "crank"
-        exp.stop_angle = None  # set when the start angle is known
-    return exp
+from .experiment import (
+    EXPERIMENT_KEYS,
+    check_experiment,
+    experiment_against_compiled,
+    experiment_against_components,
+    parse_experiment,
+    setting,
+)
+from .netlist import At, Overrides, expand, load_document
+from .overlay import where_of
+from .yamlio import NetlistError
 
 
 class Model:
     """A netlist loaded, expanded and checked: ready to compile and simulate."""
 
-    def __init__(self, path: str | Path, overrides: dict[str, Any] | None = None):
+    def __init__(self, path: str | Path, overrides: dict[str, Any] | None = None, *,
+                 libraries: bool = True):
         self.path = Path(path)
+        #: import the Python files the netlist names under library: (False: refuse them,
+        #: `cdasys --safe`)
+        self.allow_libraries = libraries
+        self.libraries_loaded: list[Path] = []
+        #: "file:line: ..." of what compiles but is likely not what was meant
+        self.warnings: list[str] = []
         self.doc = load_document(self.path)
         self._overrides = dict(overrides or {})
         self._build()
@@ -108,15 +54,25 @@ class Model:
     def _build(self) -> None:
         ov = {k: v for k, v in self._overrides.items() if not k.startswith("experiment.")}
         exp_ov = {k[len("experiment."):]: (v.value, v.where) if isinstance(v, At) else
-                  (v, "--set") for k, v in self._overrides.items()
+                  (v, f"override {k}") for k, v in self._overrides.items()
                   if k.startswith("experiment.")}
         overrides = Overrides(ov)
         self.expanded = expand(self.doc, overrides)
         for lib, where in self.expanded.libraries:
+            if not self.allow_libraries:
+                raise NetlistError(f"library {lib.name} not imported: --safe runs no Python "
+                                   "code of a netlist", where,
+                                   "read the file first; without --safe it is imported")
             load_library(lib, where)
+            if lib.resolve() not in self.libraries_loaded:
+                self.libraries_loaded.append(lib.resolve())
         overrides.check_all_used()
-        self.graph, self.components, self.connections = build_graph(self.expanded)
+        self.graph, self.components, self.connections = build_graph(
+            self.expanded, where_of(self.doc, "components") if "components" in self.doc
+            else f"{self.path}:1")
         self.experiment = parse_experiment(self.doc.get("experiment"), exp_ov)
+        self.warnings = list(getattr(self.experiment, "notes", []))
+        experiment_against_components(self.experiment, self.components, self._place)
         self.description = str(self.doc.get("description") or "")
         self._compiled: Compiled | None = None
 
@@ -143,20 +99,45 @@ class Model:
 
     # -- compiling ------------------------------------------------------------------
     def compile(self) -> Compiled:
+        """The compile pipeline, then the checks of the compiled structure at the values
+        of the parameters (solver/diagnose.py): a failure names the components and the
+        netlist line; start values that are not used become `warnings`."""
         if self._compiled is None:
             import logging
             import time
             t0 = time.perf_counter()
             try:
-                self._compiled = compile_model(self.components, self.connections)
+                comp = compile_model(self.components, self.connections)
                 logging.getLogger("cdasys").info(
                     "pipeline: %d components -> %d equations, %d states (%.1f s)",
-                    len(self.components), self._compiled.counts().get("equations", 0),
-                    len(self._compiled.dae.x), time.perf_counter() - t0)
+                    len(self.components), comp.counts().get("equations", 0),
+                    len(comp.dae.x), time.perf_counter() - t0)
             except (CompileError, ComponentError) as exc:
-                raise NetlistError(str(exc), self.where(exc.where) or
-                                   getattr(exc, "where", None) or str(self.path)) from None
+                better = explain_failure(self.components, self.connections, exc)
+                raise self._located(better or exc) from None
+            try:
+                notes = check_compiled(comp)
+            except CompileError as exc:
+                raise self._located(exc) from None
+            self.warnings += [f"{self._place(n.where)}: {n.message}" for n in notes]
+            self._compiled = comp
         return self._compiled
+
+    def _place(self, where: str | None) -> str:
+        """file:line of a component (or a connection's own file:line); the netlist's
+        first line when nothing more precise is known."""
+        if where and re.search(r":\d+$", where):
+            return where
+        return self.where(where) or f"{self.path}:1"
+
+    def _located(self, exc: CompileError | ComponentError) -> NetlistError:
+        return NetlistError(str(exc), self._place(getattr(exc, "where", None)))
+
+    def check_experiment(self) -> None:
+        """What the experiment needs of the compiled model (`cdasys check`): the crank
+        angle a state, sampled blocks clocked in the experiment's domain, the solver
+        able to take the model."""
+        self._experiment_against(self.experiment, self.compile())
 
     def check(self) -> dict[str, int]:
         """Compile without simulating; the counts of `cdasys check`."""
@@ -164,36 +145,32 @@ class Model:
 
     # -- simulating -----------------------------------------------------------------
     def experiment_with(self, **settings: Any) -> Experiment:
-        exp = parse_experiment(None, {k: (v, "simulate()") for k, v in settings.items()})
         base = self.experiment
-        for k in settings:
-            setattr(base, k, getattr(exp, k))
+        wheres = dict(getattr(base, "wheres", {}))
+        for k, v in settings.items():
+            setattr(base, k, setting(k, v, "simulate()"))
+            wheres[k] = "simulate()"
+        if "cycles" in settings:
+            base.domain = base.domain if "domain" in settings else "crank"
+            base.stop_angle = None
+        base.wheres = wheres  # type: ignore[attr-defined]
+        check_experiment(base, str(self.path))
+        self.warnings += [n for n in getattr(base, "notes", []) if n not in self.warnings]
         return base
+
+    def _experiment_against(self, exp: Experiment, comp: Compiled) -> None:
+        for note in experiment_against_compiled(exp, comp, self._place):
+            if note not in self.warnings:
+                self.warnings.append(note)
 
     def simulator(self, **settings: Any) -> Simulator:
         exp = self.experiment_with(**settings) if settings else self.experiment
         comp = self.compile()
-        if exp.domain == "crank":
-            if not exp.crank:
-                raise NetlistError("experiment.crank must name the crank angle variable "
-                                   "(e.g. crank.phi)", str(self.path))
-            al = comp.flat.aliases.get(exp.crank)
-            if al is not None and al[0] > 0:
-                exp.crank = al[1]  # the state that the crank angle is an alias of
-            if exp.crank not in comp.dae.x:
-                raise NetlistError(f"experiment.crank '{exp.crank}' is not a state of the "
-                                   "model", str(self.path),
-                                   did_you_mean(exp.crank, set(comp.dae.x)))
-            k = comp.dae.x.index(exp.crank)
-            if getattr(exp, "cycles", None):
-                exp.stop_angle = float(comp.dae.x0[k]) + exp.cycles * 4 * math.pi
+        self._experiment_against(exp, comp)
         from .report import cylinders, engine_outputs
         if cylinders(self) and exp.outputs != ["*"]:
             exp.outputs = list(dict.fromkeys(exp.outputs + engine_outputs(self)))
-        try:
-            return Simulator(comp, exp)
-        except (ValueError, CompileError) as exc:
-            raise NetlistError(str(exc), str(self.path)) from None
+        return Simulator(comp, exp)
 
     def simulate(self, **settings: Any) -> Result:
         """Run the experiment (settings as in the netlist's experiment:, with units)."""
@@ -244,6 +221,11 @@ class Model:
         return self.graph.copy()
 
 
-def load(path: str | Path, overrides: dict[str, Any] | None = None) -> Model:
-    """Load and check a netlist; `overrides` maps parameter names to values with units."""
-    return Model(path, overrides)
+def load(path: str | Path, overrides: dict[str, Any] | None = None, *,
+         libraries: bool = True) -> Model:
+    """Load and check a netlist; `overrides` maps parameter names to values with units;
+    `libraries=False` refuses to import the Python files a netlist names (`--safe`)."""
+    return Model(path, overrides, libraries=libraries)
+
+
+__all__ = ["EXPERIMENT_KEYS", "Model", "load", "parse_experiment"]

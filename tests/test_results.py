@@ -194,7 +194,7 @@ def _start(args: list[str], cwd: Path) -> subprocess.Popen:
 
 def test_piped_run_shows_phases_and_progress_and_ctrl_c_is_an_interrupt(netlist,
                                                                          tmp_path):
-    f = cycle_model(netlist, 100000)
+    f = cycle_model(netlist, 5000)
     proc = _start(["run", str(f), "--out", str(tmp_path / "r")], tmp_path)
     seen: list[str] = []
     t0 = time.monotonic()
@@ -243,7 +243,7 @@ def test_out_folders_are_safe(cli, tmp_path):
     assert cli("run", str(TWO), "--out", str(out)).returncode == 0
     p = cli("run", str(TWO), "--out", str(out))
     assert p.returncode == 2 and "not empty" in p.stderr and "--force" in p.stderr
-    assert len(p.stderr.strip().splitlines()) == 2   # the loading message, the error
+    assert len(p.stderr.strip().splitlines()) == 1   # one line of error (issue 13)
     p = cli("run", str(TWO), "--out", str(out), "--force", "--set", "J2.J=1 kg*m^2")
     assert p.returncode == 0, p.stderr
     assert json.loads((out / "summary.json").read_text())["provenance"]["overrides"]

@@ -44,10 +44,10 @@ class Volume(Component):
     nPorts = Parameter(kind="int", default=1, description="number of fluid ports")
     medium = Parameter(kind="str", default="engine_gas", choices=MEDIA_NAMES,
                        description="gas medium")
-    m = Variable("kg", description="gas mass")
+    m = Variable("kg", description="gas mass", min=0.0)
     mXi = Variable("kg", description="masses of fuel vapour and burned gas", size=2)
-    T = Variable("K", 293.15, "gas temperature")
-    p = Variable("Pa", 1e5, "pressure", nominal=1e5)
+    T = Variable("K", 293.15, "gas temperature", min=0.0)
+    p = Variable("Pa", 1e5, "pressure", nominal=1e5, min=0.0)
     U = Variable("J", description="internal energy (absolute, with enthalpies of "
                  "formation)", nominal=100.0)
     ports = Port(FluidPort, size="nPorts")
