@@ -268,3 +268,315 @@ def test_electric_power_and_battery(netlist, T):
     E_el = np.trapezoid(r["mhsg.P_el"], t)
     assert E_batt == pytest.approx(E_el, rel=1e-4)
     assert (soc[-1] < 0.6) == (T > 0)
+
+
+# -- the controllers' maths on their own (fast): the limit-aware QP against IPOPT, the
+# -- general firing-interval target and torque deviation index ---------------------------
+
+def _crank_torque(n_cyl: int, deactivated: tuple[int, ...], N: int = 1440, *,
+                  p_loop: float = 0.74e5, burn: tuple[float, ...] | None = None
+                  ) -> np.ndarray:
+    """A realistic engine torque over one cycle of an engine with n_cyl evenly spaced
+    cylinders (firing TDC of cylinder i at i 720/n_cyl deg), some deactivated: the
+    slider-crank torque of polytropic compression and expansion with a Wiebe burn in the
+    firing cylinders (gas exchange at 0.5 / 1.05 bar), closed gas springs at `p_loop` in
+    the deactivated ones (compressed at both TDCs), minus a constant friction torque.
+    `burn` scales each firing cylinder's pressure rise (cycle-to-cycle spread)."""
+    from cdasys.components.mhsg.controller import slider_crank_torque
+    B, S, l, cr = 0.072, 0.097, 0.1522, 10.0
+    r, A = S / 2, math.pi * B * B / 4
+    Vd = A * S
+    Vc = Vd / (cr - 1)
+    theta = np.arange(N) * 4 * math.pi / N
+    T = np.full(N, -8.0)
+    for i in range(n_cyl):
+        ph = (theta - i * 4 * math.pi / n_cyl + 2 * math.pi) % (4 * math.pi) - 2 * math.pi
+        V = Vc + A * (r * (1 - np.cos(ph)) + l - np.sqrt(l * l - (r * np.sin(ph)) ** 2))
+        Vb = Vc + Vd
+        if i in deactivated:
+            p = p_loop * (Vb / V) ** 1.3
+        else:
+            d = np.degrees(ph)
+            xb = np.where(d > -10, 1 - np.exp(-5 * np.clip((d + 10) / 45, 0, None) ** 3), 0)
+            rise = 6.0 * (burn[i] if burn else 1.0)
+            p = np.where(np.abs(ph) < math.pi, 0.5e5 * (Vb / V) ** 1.33 * (1 + rise * xb),
+                         np.where(ph >= math.pi, 1.05e5, 0.5e5))
+        T += slider_crank_torque(p, ph, B, S, l, 1e5)
+    return T
+
+
+def _ipopt_limit_aware(Tc: np.ndarray, Lc: np.ndarray, a: float, r: float, weight: float,
+                       n_cyl: int) -> np.ndarray:
+    """The independent reference: the QP as it was first written (set-point u and MHSG
+    response y on the grid, the periodic ZOH-exact lag as equalities, the shift by the
+    firing interval written out), solved by IPOPT to 1e-12 with its bounds not relaxed."""
+    import casadi as ca
+    nc = len(Tc)
+    k = nc // n_cyl
+    u, y, Tp = ca.SX.sym("u", nc), ca.SX.sym("y", nc), ca.SX.sym("T", nc)
+    tot = Tp + r * y
+    shift = ca.vertcat(tot[nc - k:], tot[:nc - k])               # T(theta - Delta)
+    J = ca.sumsqr(tot - shift) + weight * ca.sumsqr(r * y)
+    g = ca.vertcat(y[1:], y[0]) - (a * y + (1 - a) * u)
+    S = ca.nlpsol("ref", "ipopt", {"x": ca.vertcat(u, y), "p": Tp, "f": J, "g": g},
+                  {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+                   "ipopt.tol": 1e-12, "ipopt.bound_relax_factor": 0.0})
+    big = 1e6 * np.ones(nc)
+    sol = S(x0=np.zeros(2 * nc), p=Tc, lbg=0, ubg=0, lbx=np.concatenate([-Lc, -big]),
+            ubx=np.concatenate([Lc, big]))
+    assert S.stats()["success"], S.stats()["return_status"]
+    return np.array(sol["x"]).ravel()[:nc]
+
+
+def _objective_by_recursion(u: np.ndarray, Tc: np.ndarray, a: float, r: float,
+                            weight: float, n_cyl: int) -> float:
+    """J(u) with the lag as its periodic recursion y[i+1] = a y[i] + (1 - a) u[i],
+    solved as a dense linear system, and the shift as a roll: no FFT, no structure."""
+    n = len(u)
+    E = np.roll(np.eye(n), 1, axis=1) - a * np.eye(n)        # (E y)_i = y[i+1] - a y[i]
+    y = np.linalg.solve(E, (1 - a) * u)
+    tot = Tc + r * y
+    d = tot - np.roll(tot, n // n_cyl)
+    return float(d @ d + weight * (r * y) @ (r * y))
+
+
+def _qp_cases() -> list[tuple[str, int, np.ndarray, np.ndarray, float]]:
+    """(name, n_cyl, T on the 2 deg grid, L, a): realistic CDA traces at 1000 and 3000 rpm
+    (power-limited MHSG, tau = 3 ms), an i3 and an i6, and random smooth traces with
+    random limits and lags."""
+    cases = []
+    for rpm, n_cyl, deac in ((1000, 4, (0, 2)), (3000, 4, (0, 2)), (1000, 3, (1,)),
+                             (2000, 6, (0, 2, 4))):
+        w = rpm * 2 * math.pi / 60
+        T = _crank_torque(n_cyl, deac).reshape(-1, 4).mean(axis=1)
+        th = np.arange(360) * 4 * math.pi / 360
+        wm = RATIO * w * (1 + 0.01 * np.sin(n_cyl / 2 * th))
+        L = np.minimum(100.0, 10e3 / wm)
+        a = math.exp(-(4 * math.pi / w) / 360 / TAU)
+        cases.append((f"{n_cyl}cyl-{rpm}rpm", n_cyl, T, L, a))
+    rng = np.random.default_rng(12)
+    for j, n_cyl in enumerate((4, 4, 3, 6, 2)):
+        h = np.arange(1, 61)
+        th = np.arange(360) * 2 * math.pi / 360
+        amp = rng.normal(size=60) * 80 / h
+        T = (amp[:, None] * np.cos(h[:, None] * th + rng.uniform(0, 6.3, 60)[:, None])
+             ).sum(axis=0)
+        L = rng.uniform(5, 40) * (1 + 0.5 * np.sin(th + rng.uniform(0, 6.3)) ** 2)
+        cases.append((f"random{j}-{n_cyl}cyl", n_cyl, T, L, rng.uniform(0.8, 0.97)))
+    return cases
+
+
+QP_CASES = _qp_cases()
+
+
+@pytest.mark.parametrize("case", QP_CASES, ids=[c[0] for c in QP_CASES])
+def test_limit_aware_qp_against_ipopt(case):
+    """The structured solver (banded PDAS/interior point in the MHSG response) finds the
+    optimum of the QP that IPOPT finds on the original (u, y) formulation: objective
+    within 1e-6 relative (both evaluated by the dense recursion, not by the solver), not
+    worse than IPOPT's beyond round-off, the set-point within 1e-6 of the largest limit
+    (the directions IPOPT leaves least determined are the firing orders, weighted only by
+    the small `weight`), and the limits hold exactly in floating point."""
+    from cdasys.components.mhsg.controller import LimitAwareQP
+    name, n_cyl, T, L, a = case
+    u, info = LimitAwareQP(len(T), n_cyl).solve(T, L, a, RATIO, 1e-4)
+    assert info["converged"]
+    ref = _ipopt_limit_aware(T, L, a, RATIO, 1e-4, n_cyl)
+    J = _objective_by_recursion(u, T, a, RATIO, 1e-4, n_cyl)
+    J_ref = _objective_by_recursion(ref, T, a, RATIO, 1e-4, n_cyl)
+    assert abs(J - J_ref) <= 1e-6 * abs(J_ref)
+    assert J <= J_ref * (1 + 1e-12)
+    assert info["objective"] == pytest.approx(J, rel=1e-9)
+    assert np.max(np.abs(u - ref)) <= 1e-6 * np.max(L)
+    assert np.all(np.abs(u) <= L)
+    # the limits are what the optimum runs into: a real test of the constraints
+    assert np.any(info["status"] != 0)
+
+
+def test_limit_aware_qp_warm_start_and_fallback_give_the_same_optimum():
+    """The same optimum (to round-off) from a cold start (interior point, then PDAS), a
+    warm start with the optimal sets (one PDAS step), a warm start with the sets of
+    another trace, and the BVLS fallback (PDAS given no steps): the answer does not
+    depend on the path, only the work does."""
+    from cdasys.components.mhsg.controller import LimitAwareQP
+    _, n_cyl, T, L, a = QP_CASES[0]
+    qp = LimitAwareQP(len(T), n_cyl)
+    u0, i0 = qp.solve(T, L, a, RATIO, 1e-4)
+    assert i0["method"] == "ipm+pdas"
+    u1, i1 = qp.solve(T, L, a, RATIO, 1e-4, status=i0["status"])
+    assert i1["method"] == "pdas" and i1["iterations"] == {"pdas": 1, "ipm": 0}
+    other = qp.solve(QP_CASES[1][2], QP_CASES[1][3], a, RATIO, 1e-4)[1]["status"]
+    u2, i2 = qp.solve(T, L, a, RATIO, 1e-4, status=other)
+    u3, i3 = LimitAwareQP(len(T), n_cyl, max_iter=0).solve(T, L, a, RATIO, 1e-4)
+    assert i3["method"] == "bvls"
+    for u in (u1, u2, u3):
+        assert np.max(np.abs(u - u0)) <= 1e-7 * np.max(L)
+        assert np.all(np.abs(u) <= L)
+    assert np.array_equal(i1["status"], i0["status"])
+    assert i3["objective"] == pytest.approx(i0["objective"], rel=1e-9)
+
+
+def test_limit_aware_qp_without_limits_is_the_general_target():
+    """With limits out of reach the QP's MHSG torque at the crank, r y, cancels all but the
+    firing orders of the engine torque (the general target) up to the small weight: the
+    deviation left is below 1e-3 of the engine's (w = 1e-4 against |d_h|^2 >= 1 for
+    n_cyl = 6)."""
+    from cdasys.components.mhsg.controller import LimitAwareQP, lag_response
+    from cdasys.components.mhsg.indices import firing_mean
+    for n_cyl, deac in ((3, (1,)), (4, (0, 2)), (6, (0, 2, 4))):
+        T = _crank_torque(n_cyl, deac).reshape(-1, 4).mean(axis=1)
+        a = 0.9
+        u, info = LimitAwareQP(len(T), n_cyl).solve(T, np.full(len(T), 1e4), a, RATIO, 1e-4)
+        assert np.all(info["status"] == 0)
+        ry = RATIO * lag_response(u, a)
+        target = firing_mean(T, n_cyl) - T
+        assert np.sqrt(np.mean((ry - target) ** 2)) < 1e-3 * np.sqrt(np.mean(target ** 2))
+
+
+def test_limit_aware_method_of_the_block():
+    """`MHSGController.limit_aware` on the 0.5 deg grid: the QP on the 2 deg block means
+    (block minima of the limits), linear between the 2 deg values, within the fine-grid
+    limits; its second call is warm-started from the first's sets (one PDAS step)."""
+    from cdasys.components.mhsg.controller import LimitAwareQP, MHSGController
+    c = MHSGController("ctrl", {"method": "limit_aware", "period": 4 * math.pi,
+                                "period_unit": "rad"})
+    c.check_parameters()
+    c.reset()
+    T = _crank_torque(4, (0, 2))
+    w = W_CRANK * (1 + 0.01 * np.sin(2 * np.arange(1440) * 4 * math.pi / 1440))
+    L = c.limits(w)
+    period = 4 * math.pi / W_CRANK
+    u = c.limit_aware(T, L, period)
+    assert np.all(np.abs(u) <= L)
+    a = math.exp(-period / 360 / TAU)
+    uc, _ = LimitAwareQP(360, 4).solve(T.reshape(-1, 4).mean(axis=1),
+                                       L.reshape(-1, 4).min(axis=1), a, RATIO, 1e-4)
+    ref = np.clip(np.interp(np.arange(1440), np.arange(360) * 4 + 1.5, uc, period=1440),
+                  -L, L)
+    assert np.max(np.abs(u - ref)) <= 1e-7 * np.max(L)
+    assert c.state["qp"]["method"] == "ipm+pdas"
+    c.limit_aware(T, L, period)
+    assert c.state["qp"]["iterations"] == {"pdas": 1, "ipm": 0}
+
+
+def test_general_target_is_eq14_on_a_360_deg_periodic_trace():
+    """For the four-cylinder, on a trace that repeats every 360 deg (the paper's CDA mode:
+    two cylinders 360 deg apart fire alike, the other two are alike gas springs), the
+    mean over the four 180 deg shifts is (T + T(-180)) / 2, so the general target is
+    Eq. 14 to round-off; with a 720 deg order in the trace (one firing cylinder burning
+    faster) they differ."""
+    from cdasys.components.mhsg.controller import MHSGController
+    c = MHSGController("ctrl", {"period": 4 * math.pi, "period_unit": "rad"})
+    rng = np.random.default_rng(3)
+    half = rng.normal(size=720).cumsum()
+    for T in (np.tile(half, 2), np.tile(_crank_torque(4, (0, 2))[:720], 2)):
+        g, p = c.general_target(T), c.paper_target(T)
+        assert np.max(np.abs(g - p)) <= 1e-12 * np.max(np.abs(p))
+    # the synthetic CDA trace is 360 deg periodic by construction, to round-off
+    T = _crank_torque(4, (0, 2))
+    assert np.max(np.abs(c.general_target(T) - c.paper_target(T))) < 1e-9 * np.ptp(T)
+    T = _crank_torque(4, (0, 2), burn=(1, 1.2, 1, 0.8))
+    assert np.max(np.abs(c.general_target(T) - c.paper_target(T))) > 0.01 * \
+        np.max(np.abs(c.paper_target(T)))
+
+
+@pytest.mark.parametrize("n_cyl,deac", [(3, (1,)), (4, (0, 2)), (6, (0, 2, 4)),
+                                        (6, (1,)), (5, (0, 3))])
+def test_ideal_profile_cancels_the_torque_deviation(n_cyl, deac):
+    """The general target applied without limits and lag (engine torque + ratio x target)
+    leaves a torque deviation (shift by 720 / n_cyl deg) below 1e-9 of the engine's own,
+    for an inline 3 with a cylinder off, the four-cylinder in CDA, an inline 6 with a bank
+    of three off, one with a single cylinder off, and a five-cylinder; also with a burn
+    that differs from cylinder to cylinder."""
+    from cdasys.components.mhsg.controller import MHSGController
+    from cdasys.components.mhsg.indices import torque_deviation
+    tdc = [i * 4 * math.pi / n_cyl for i in range(n_cyl)]
+    c = MHSGController("ctrl", {"method": "general", "n_cyl": n_cyl, "theta_tdc": tdc,
+                                "period": 4 * math.pi, "period_unit": "rad"})
+    c.check_parameters()
+    burn = tuple(1 + 0.1 * np.sin(np.arange(n_cyl)))
+    for T in (_crank_torque(n_cyl, deac), _crank_torque(n_cyl, deac, burn=burn)):
+        td0 = torque_deviation(T, n_cyl)
+        assert td0 > 1.0                                     # N m: a real deviation
+        total = T + RATIO * c.desired(T)
+        assert torque_deviation(total, n_cyl) <= 1e-9 * td0
+
+
+def test_torque_deviation_index_generalised():
+    """TD_n = RMS[T(theta) - T(theta - 720 deg / n)]: for n = 4 exactly (bit for bit) the
+    definition of the physics notes, RMS[T(theta) - T(theta - 180 deg)]; for a harmonic
+    h of amplitude A, sqrt(2) A |sin(pi h / n)| (zero for the firing orders), also for
+    n = 7, whose interval is not a whole number of 0.5 deg samples (band-limited shift)."""
+    from cdasys.components.mhsg.indices import firing_mean, firing_shift, torque_deviation
+    th = np.arange(1440) * 4 * math.pi / 1440
+    rng = np.random.default_rng(5)
+    T = rng.normal(size=1440).cumsum()
+    old = float(np.sqrt(np.mean((T - np.roll(T, 360)) ** 2)))
+    assert torque_deviation(T) == old and torque_deviation(T, 4) == old
+    for n in (3, 4, 6, 7):
+        for h in (1, 2, 3, 6, 7):
+            A = 10.0
+            x = A * np.cos(h * th / 2 + 0.3)                # h per 720 deg cycle
+            ref = math.sqrt(2) * A * abs(math.sin(math.pi * h / n))
+            assert torque_deviation(x, n) == pytest.approx(ref, abs=1e-9 * A)
+            # the mean over the shifts keeps the firing orders only
+            keep = x if h % n == 0 else 0 * x
+            assert np.max(np.abs(firing_mean(x, n) - keep)) < 1e-9 * A
+    x = np.cos(3 * th / 2)
+    assert np.max(np.abs(firing_shift(x, 7) - np.cos(3 * (th - 4 * math.pi / 7) / 2))) < 1e-9
+
+
+def test_controller_checks_its_engine_data():
+    """One TDC per cylinder; Eq. 14 only for the four-cylinder; the limit-aware grid a
+    multiple of the cylinder count; the pressures given must be n_cyl."""
+    from cdasys.components.base import ComponentError
+    from cdasys.components.mhsg.controller import MHSGController
+    base = {"period": 4 * math.pi, "period_unit": "rad"}
+    with pytest.raises(ComponentError, match="theta_tdc has 4 angles for n_cyl = 3"):
+        MHSGController("c", {**base, "n_cyl": 3}).check_parameters()
+    tdc3 = [0.0, 4 * math.pi / 3, 8 * math.pi / 3]
+    with pytest.raises(ComponentError, match="method paper is Eq. 14 of the four-cyl"):
+        MHSGController("c", {**base, "n_cyl": 3, "theta_tdc": tdc3,
+                             "method": "paper"}).check_parameters()
+    tdc7 = [i * 4 * math.pi / 7 for i in range(7)]
+    with pytest.raises(ComponentError, match="not a multiple of n_cyl = 7"):
+        MHSGController("c", {**base, "n_cyl": 7, "theta_tdc": tdc7,
+                             "method": "limit_aware"}).check_parameters()
+    MHSGController("c", {**base, "n_cyl": 7, "theta_tdc": tdc7,
+                         "method": "general"}).check_parameters()
+
+
+@pytest.mark.parametrize("method", ["general", "limit_aware"])
+def test_block_update_for_an_inline_three(method):
+    """The sampled block's update for a three-cylinder engine (pressures of three
+    cylinders over one cycle at constant speed): the estimate uses the three TDCs, the
+    desired profile is the general target of the estimate (general) or within the limits
+    (limit-aware), and the profile holds n values."""
+    from cdasys.components.mhsg.controller import MHSGController, slider_crank_torque
+    tdc = [0.0, 4 * math.pi / 3, 8 * math.pi / 3]
+    c = MHSGController("c", {"method": method, "n_cyl": 3, "theta_tdc": tdc,
+                             "period": 4 * math.pi, "period_unit": "rad"})
+    c.check_parameters()
+    c.reset()
+    ang = np.linspace(0, 4 * math.pi, 2881)
+    p = []
+    for i in range(3):
+        ph = (ang - tdc[i] + 2 * math.pi) % (4 * math.pi) - 2 * math.pi
+        fire = 1.0 if i != 1 else 0.0
+        p.append(1e5 + (20e5 * fire + 5e5) * np.exp(-(np.degrees(ph) - 10) ** 2 / 400))
+    buffers = {"angle": ang, "t": ang / W_CRANK, "p": np.array(p),
+               "w": np.full(len(ang), W_CRANK)}
+    out = c.update(ang[-1] / W_CRANK, {}, buffers)
+    assert out["profile"].shape == (1440,)
+    est = c.state["estimate"]
+    grid = est["angle"]
+    ind = sum(slider_crank_torque(np.interp(grid, ang, p[i]), grid - tdc[i], 0.072, 0.097,
+                                  0.1522, 1e5) for i in range(3))
+    assert np.allclose(est["indicated"], ind, rtol=1e-12, atol=1e-9)
+    if method == "general":
+        assert np.allclose(c.state["desired"], c.general_target(est["engine"]), atol=1e-12)
+    else:
+        assert np.all(np.abs(c.state["desired"]) <= c.limits(buffers["w"][:1440]) + 1e-12)
+        assert c.state["qp"]["converged"]
+    with pytest.raises(ValueError, match="2 cylinder pressures for n_cyl = 3"):
+        c.update(0.0, {}, {**buffers, "p": np.array(p[:2])})

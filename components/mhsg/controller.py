@@ -578,7 +578,7 @@ class MHSGController(SampledBlock):
                             float(self.param["weight"]), status=warm)
         if isinstance(state, dict):
             state["qp"] = info
-        grid_c = (np.arange(nc) + 0.5) * m
+        grid_c = np.arange(nc) * m + (m - 1) / 2        # the centres of the blocks
         u = np.interp(np.arange(len(T_eng)), grid_c, uc, period=len(T_eng))
         return np.clip(u, -L, L)
 
