@@ -156,6 +156,7 @@ class LimitAwareQP:
         C = np.roll(np.eye(m), 1, axis=0)
         self.Lm = (np.eye(m) - C).T @ (np.eye(m) - C)
         self._key: tuple[float, ...] | None = None
+        self._a: float | None = None
         self._nxt = (i + 1) % n
         self._prv = (i - 1) % n
         # the band of K = Q + B^T Sigma B (the interior point's Newton matrix): Q couples
@@ -172,34 +173,43 @@ class LimitAwareQP:
 
     # -- per problem: Q, S over all samples (banded, in position order) --------------------
     def _setup(self, a: float, ratio: float, weight: float) -> None:
-        key = (a, ratio, weight)
-        if self._key == key:
-            return
-        n, m, k = self.n, self.m, self.k
-        r = float(ratio)
-        Qb = 2 * r * r * (self.Lm + weight * np.eye(m))
-        self.Qb = Qb
-        self.Qbinv = np.linalg.inv(Qb)
+        """Q_b, Q_b^-1, the band of Q, and the band of S = E Q^-1 E^T over all samples:
+        S_ij = a^2 Qi(i, j) - a (Qi(i, j+1) + Qi(i+1, j)) + Qi(i+1, j+1), Qi the entries
+        of Q^-1 (zero between different phases); the three parts are kept per (ratio,
+        weight), S per a."""
+        key = (ratio, weight)
+        n, m, k, bw = self.n, self.m, self.k, self.bw
+        if self._key != key:
+            r = float(ratio)
+            Qb = 2 * r * r * (self.Lm + weight * np.eye(m))
+            self.Qb = Qb
+            self.Qbinv = np.linalg.inv(Qb)
 
-        def qinv(x: np.ndarray, z: np.ndarray) -> np.ndarray:
-            same = (x % k) == (z % k)
-            return np.where(same, self.Qbinv[x // k, z // k], 0.0)
+            def qinv(x: np.ndarray, z: np.ndarray) -> np.ndarray:
+                same = (x % k) == (z % k)
+                return np.where(same, self.Qbinv[x // k, z // k], 0.0)
 
-        I, J = self._I, self._J
-        I1, J1 = (I + 1) % n, (J + 1) % n
-        s = a * a * qinv(I, J) - a * qinv(I, J1) - a * qinv(I1, J) + qinv(I1, J1)
-        band = np.zeros((self.bw + 1, n))
-        pi, pj = self.pos[I], self.pos[J]
-        off = pj - pi
-        if np.any(off > self.bw):
-            raise AssertionError("the Schur complement is wider than its band")
-        band[self.bw - off, pj] = s
-        self.S_band = band                           # upper band storage, positions
-        qb = np.zeros((self.bw + 1, n))
-        QI, QJ = self._QI, self._QJ
-        qb[self.bw - (self.pos[QJ] - self.pos[QI]), self.pos[QJ]] = Qb[QI // k, QJ // k]
-        self.Q_band = qb
-        self._key = key
+            I, J = self._I, self._J
+            I1, J1 = (I + 1) % n, (J + 1) % n
+            off = self.pos[J] - self.pos[I]
+            if np.any(off > bw):
+                raise AssertionError("the Schur complement is wider than its band")
+            parts = []
+            for v in (qinv(I, J), qinv(I, J1) + qinv(I1, J), qinv(I1, J1)):
+                band = np.zeros((bw + 1, n))
+                band[bw - off, self.pos[J]] = v
+                parts.append(band)
+            self._S_parts = parts
+            qb = np.zeros((bw + 1, n))
+            QI, QJ = self._QI, self._QJ
+            qb[bw - (self.pos[QJ] - self.pos[QI]), self.pos[QJ]] = Qb[QI // k, QJ // k]
+            self.Q_band = qb
+            self._key = key
+            self._a = None
+        if self._a != a:
+            S1, S2, S3 = self._S_parts
+            self.S_band = a * a * S1 - a * S2 + S3     # upper band storage, positions
+            self._a = a
 
     def _apply_qinv(self, x: np.ndarray) -> np.ndarray:
         X = x.reshape(self.m, self.k)                 # X[q, p] = x[p + k q]
@@ -372,6 +382,7 @@ class LimitAwareQP:
     def _info(self, u: np.ndarray, T: np.ndarray, a: float, r: float, weight: float,
               status: np.ndarray, iters: dict[str, int], method: str, converged: bool
               ) -> dict[str, Any]:
+        """The solver's information, with the objective J(u) of the u it returns."""
         return {"status": status, "iterations": dict(iters), "method": method,
                 "converged": converged,
                 "objective": limit_aware_objective(u, T, a, r, weight, self.m)}
