@@ -457,6 +457,10 @@ def test_limit_aware_method_of_the_block():
     assert c.state["qp"]["method"] == "ipm+pdas"
     c.limit_aware(T, L, period)
     assert c.state["qp"]["iterations"] == {"pdas": 1, "ipm": 0}
+    # the block (with its solver and warm start) pickles, for a study run in processes
+    import pickle
+    c2 = pickle.loads(pickle.dumps(c))
+    assert np.array_equal(c2.limit_aware(T, L, period), u)
 
 
 def test_general_target_is_eq14_on_a_360_deg_periodic_trace():
@@ -544,6 +548,9 @@ def test_controller_checks_its_engine_data():
                              "method": "limit_aware"}).check_parameters()
     MHSGController("c", {**base, "n_cyl": 7, "theta_tdc": tdc7,
                          "method": "general"}).check_parameters()
+    with pytest.raises(ComponentError, match="positive weight"):
+        MHSGController("c", {**base, "method": "limit_aware",
+                             "weight": 0.0}).check_parameters()
 
 
 @pytest.mark.parametrize("method", ["general", "limit_aware"])

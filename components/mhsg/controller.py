@@ -7,6 +7,7 @@ import math
 from typing import Any
 
 import numpy as np
+from scipy.linalg import lapack
 
 from ..base import ComponentError, Parameter, RealInput, SampledBlock, TableOutput
 from .indices import firing_mean, firing_shift, shift_phase
@@ -166,10 +167,6 @@ class LimitAwareQP:
         pa, pb = self.pos[i], self.pos[self._nxt]
         self._nb_col = np.maximum(pa, pb)
         self._nb_row = self.bw - np.abs(pb - pa)
-        from scipy.linalg import lapack
-        self._pbsv = lapack.dpbsv
-        self._pbtrf = lapack.dpbtrf
-        self._pbtrs = lapack.dpbtrs
 
     # -- per problem: Q, S over all samples (banded, in position order) --------------------
     def _setup(self, a: float, ratio: float, weight: float) -> None:
@@ -232,6 +229,9 @@ class LimitAwareQP:
             raise ValueError("the limits must not be negative")
         if not 0.0 < a < 1.0:
             raise ValueError(f"the lag factor a = exp(-dt/tau) must be in (0, 1), not {a}")
+        if not weight > 0.0:
+            raise ValueError("the weight must be positive (else the firing orders of the "
+                             "MHSG torque are free and the optimum is not unique)")
         a = float(a)
         r = float(ratio)
         self._setup(a, r, float(weight))
@@ -280,7 +280,7 @@ class LimitAwareQP:
                 ab = np.where(ok, self.S_band[bw - np.where(ok, off, 0), P[None, :]], 0.0)
                 ab = ab[::-1]
                 rhs = Ey0[A] - (1 - a) * b[A]
-                _, lam, info = self._pbsv(ab, rhs, lower=0, overwrite_ab=1, overwrite_b=1)
+                _, lam, info = lapack.dpbsv(ab, rhs, lower=0, overwrite_ab=1, overwrite_b=1)
                 if info != 0:
                     raise np.linalg.LinAlgError(f"pbsv info {info}")
                 lam_full[A] = lam
@@ -349,7 +349,7 @@ class LimitAwareQP:
             K = self.Q_band.copy()
             K[bw, pos] += sig[prv] + a * a * sig
             K[self._nb_row, self._nb_col] -= a * sig
-            cK, info = self._pbtrf(K, lower=0, overwrite_ab=1)
+            cK, info = lapack.dpbtrf(K, lower=0, overwrite_ab=1)
             if info != 0:
                 break
             sm = s * mu
@@ -361,7 +361,7 @@ class LimitAwareQP:
                 w = (mu * rp - rc) / s
                 dw = w[:n] - w[n:]
                 rhs = -rd - (dw[prv] - a * dw) * c1
-                dy = self._pbtrs(cK, rhs[node], lower=0)[0][pos]
+                dy = lapack.dpbtrs(cK, rhs[node], lower=0)[0][pos]
                 Bdy = (dy[nxt] - a * dy) * c1
                 ds = -rp - np.concatenate([Bdy, -Bdy])
                 dm = (-rc - mu * ds) / s
@@ -528,6 +528,9 @@ class MHSGController(SampledBlock):
                                  f"one has n_cyl = {n_cyl}", self.name,
                                  "use method: general (the same for four cylinders)")
         n = int(self.param["n"])
+        if meth == "limit_aware" and not self.param["weight"] > 0:
+            raise ComponentError("the limit-aware QP needs a positive weight", self.name,
+                                 "the default is 1e-4")
         if meth == "limit_aware" and (n % 4 or (n // 4) % n_cyl or n // 4 // n_cyl < 3):
             raise ComponentError(f"the limit-aware QP's grid of n / 4 = {n / 4:g} points "
                                  f"is not a multiple of n_cyl = {n_cyl}", self.name,
