@@ -58,10 +58,10 @@ def reciprocating_torque(w: np.ndarray, theta: np.ndarray, S: float, l: float,
 # u the set-point, y the MHSG response through the periodic ZOH-exact first-order lag
 # G (y[i+1] = a y[i] + (1 - a) u[i], a = exp(-dt / tau)), D = I - S_k the deviation of
 # the total torque from its shift by one firing interval (k = n / m samples), r the pulley
-# ratio, w the weight of the MHSG torque. Everything is circulant. The solver works with
-# y as the unknown, where the problem is sparse:
+# ratio, w the weight of the MHSG torque. G, D and S_k are circulant. The solver works
+# with y as the unknown, where the problem is sparse:
 #
-#     min_y  1/2 y^T Q y + q^T y   s.t.   lo <= (E y)_i / (1 - a) <= hi,
+#     min_y  1/2 y^T Q y + q^T y   s.t.   -L_i <= (E y)_i / (1 - a) <= L_i,
 #     Q = 2 r^2 (D^T D + w I),  q = 2 r D^T D T,  (E y)_i = y[i+1] - a y[i]  (E = (1-a) G^-1)
 #
 # Numbering the samples i = p + k q by their phase p (0..k-1) in the firing interval and
@@ -97,31 +97,49 @@ class LimitAwareQP:
     """The limit-aware QP (see the comment above this class) for n samples and n_cyl
     cylinders (n a multiple of n_cyl, n / n_cyl >= 3), solved exactly.
 
+    Why this way. Eliminating y = G u gives a box-constrained linear least squares in u
+    with a circulant Hessian H = G^T Q G (eigenvalues 2 r^2 |g_h|^2 (4 sin^2(pi h / m) +
+    w)); but its condition number is 1e7-1e8 (only the small weight w acts on the firing
+    orders, and the lag's gain falls to (1 - a)/(1 + a) at the Nyquist harmonic), which
+    rules out first-order (projected gradient) methods, and an active-set method on it
+    needs dense factorisations of up to n = 360 unknowns per step (O(n^3); on this shared
+    machine OpenBLAS's threaded dense kernels of that size also stall at random for
+    ~100 ms). Keeping y as the unknown makes the problem sparse instead: Q is block
+    diagonal over the phases and the limits act on (E y) / (1 - a), E bidiagonal, so
+    every linear system below is banded (bandwidth 3 m - 1, O(n m^2)) and solved by
+    LAPACK's banded Cholesky, unthreaded, in microseconds; an exact active-set method is
+    then cheap, and it warm-starts naturally from the last cycle's sets.
+
     Method: primal-dual active set (PDAS, a semismooth Newton method; Hintermueller,
-    Ito, Kunisch, SIAM J. Optim. 13 (2003) 865), warm-started with the active sets of the
-    last cycle. A guess of the sets, u_i = +L_i (status +1), -L_i (-1) or free (0), gives
-    an equality-constrained QP in y,
+    Ito, Kunisch, SIAM J. Optim. 13 (2003) 865). A guess of the sets, u_i = +L_i (status
+    +1), -L_i (-1) or free (0), gives an equality-constrained QP in y,
 
         Q y + q + E_A^T lam = 0,   E_A y = (1 - a) u_A,
 
     solved through its Schur complement S lam = E_A y_0 - (1 - a) u_A, y_0 = -Q^-1 q,
-    S = E_A Q^-1 E_A^T, then y = y_0 - Q^-1 E_A^T lam. Q^-1 is block diagonal over the
-    phases and E couples neighbouring phases, so S is banded (bandwidth 3 m - 1 when the
-    active samples are ordered by phase, zigzag: 0, k-1, 1, k-2, ..., which makes the
-    cyclic neighbours p, p+1 and k-1, 0 at most two blocks apart): a banded Cholesky
-    factorisation (LAPACK pbtrf/pbtrs, through scipy's solveh_banded) of at most n
-    unknowns, O(n m^2), with no dense matrix anywhere. The gradient of J in u is
-    dJ/du = -(1 - a) lam on the active set and 0 on the free set (E = (1 - a) G^-1). The
-    next guess: a free u beyond a bound goes to that bound, a bound u whose gradient
-    points into the box (lam < 0 at +L, > 0 at -L) becomes free. When the guess repeats,
-    u satisfies the KKT conditions of the convex QP exactly (to round-off): the global
-    optimum, unique since w > 0 and G is invertible.
+    S = E_A Q^-1 E_A^T, then y = y_0 - Q^-1 E_A^T lam and u = E y / (1 - a) (u_A set
+    exactly). Q^-1 is block diagonal over the phases and E couples neighbouring phases,
+    so S is banded: bandwidth 3 m - 1 with the active samples ordered by phase in the
+    zigzag 0, k-1, 1, k-2, ..., which puts the cyclic neighbours p, p+1 and k-1, 0 at
+    most two blocks apart (LAPACK pbsv). The gradient of J in u is -(1 - a) lam on the
+    active set and 0 on the free set (E = (1 - a) G^-1). The next guess: a free u beyond
+    a bound goes to that bound, a bound u whose gradient points into the box (lam < 0 at
+    +L, > 0 at -L) is freed. When the guess repeats, u satisfies the KKT conditions of
+    the convex QP (to round-off): the optimum, unique since w > 0 and G is invertible.
+    From the last cycle's sets PDAS takes one step in a converged run, a few while the
+    engine settles (at most `warm_iter`, else as a cold start).
 
-    PDAS converges locally superlinearly, but is not monotone for a Hessian that is not an
-    M-matrix and may cycle. If a guess repeats without convergence, or after `max_iter`
-    steps, the QP goes to scipy's bounded-variable least squares (an exact active-set
-    method; `lsq_linear(method="bvls")`) as 1/2 |R u + R^-1 c|^2 with R = H^(1/2) the
-    circulant square root of the Hessian in u, H = G^T Q G, and c = G^T q.
+    Cold start: from a poor guess PDAS moves each edge of an active interval by about one
+    sample per step (15-80 steps measured), so the first guess comes from Mehrotra's
+    predictor-corrector interior point on the same structure (`_ipm`, 7-12 iterations
+    whatever the sets, each one banded Cholesky of Q + B^T Sigma B), after which PDAS
+    takes 1-3 steps to make the sets exact.
+
+    Fallback: PDAS is not monotone for a Hessian that is not an M-matrix and may cycle
+    (not seen here). If a guess repeats without convergence, or after `max_iter` steps,
+    the QP goes to scipy's bounded-variable least squares (an exact active-set method;
+    `lsq_linear(method="bvls")`) as 1/2 |R u + R^-1 c|^2 with R = H^(1/2) the circulant
+    square root of the Hessian in u and c = G^T q: slow (dense, 1-2 s here), but exact.
 
     The solution satisfies the limits exactly (|u_i| <= L_i in floating point).
     """
