@@ -263,12 +263,15 @@ class Port(Declaration):
 
 
 class RealInput(Declaration):
-    """A causal input signal with a unit (may be "@param" for a unit parameter)."""
+    """A causal input signal with a unit (may be "@param" for a unit parameter). `size` > 1
+    or the name of an int parameter makes a vector signal, addressed `name[1]` ..
+    `name[n]` (`name.1` ..) in netlists; one sized by a parameter is a vector even of one
+    element."""
 
     kind = "real input"
 
     def __init__(self, unit: str = "1", description: str = "", optional: bool = False,
-                 size: int = 1, default: float | None = None):
+                 size: int | str = 1, default: float | None = None):
         self.unit = unit
         self.description = description
         self.optional = optional or default is not None
@@ -277,11 +280,11 @@ class RealInput(Declaration):
 
 
 class RealOutput(Declaration):
-    """A causal output signal with a unit."""
+    """A causal output signal with a unit; `size` as for RealInput."""
 
     kind = "real output"
 
-    def __init__(self, unit: str = "1", description: str = "", size: int = 1):
+    def __init__(self, unit: str = "1", description: str = "", size: int | str = 1):
         self.unit = unit
         self.description = description
         self.size = size
@@ -422,7 +425,7 @@ RESERVED = {"name", "param", "start", "state", "now", "port_sizes", "declaration
             "abstract", "domain", "equations", "evaluate", "update", "reset",
             "param_decls", "var_decls", "port_decls", "start_values", "time_events",
             "check_parameters", "initial_outputs", "param_unit", "unit_of", "expand_unit",
-            "port_size", "is_port_array", "clock_domain"}
+            "port_size", "is_port_array", "clock_domain", "signal_size", "is_signal_vector"}
 
 
 class Component:
@@ -525,6 +528,17 @@ class Component:
     def is_port_array(self, name: str) -> bool:
         d = self.declarations[name]
         return isinstance(d, Port) and d.size is not None
+
+    def signal_size(self, name: str) -> int:
+        """Number of elements of signal `name` (RealInput/RealOutput): its int size, or
+        the value of the parameter that sizes it."""
+        size = getattr(self.declarations[name], "size", 1)
+        return int(self.param[size]) if isinstance(size, str) else int(size)
+
+    def is_signal_vector(self, name: str) -> bool:
+        """A vector signal (addressed name[i]): sized by a parameter, or size > 1."""
+        size = getattr(self.declarations[name], "size", 1)
+        return isinstance(size, str) or int(size) > 1
 
     def start_values(self) -> dict[str, Any]:
         """Start values (SI) computed from parameters; override where a start depends on

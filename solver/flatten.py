@@ -126,7 +126,7 @@ def check_units(comp: Component) -> None:
                 views.append(_View(fv))
             values[k] = views if comp.is_port_array(k) else views[0]
         else:
-            mag = np.ones(d.size) if getattr(d, "size", 1) > 1 else 1.0
+            mag = np.ones(comp.signal_size(k)) if comp.is_signal_vector(k) else 1.0
             values[k] = U.Q_(mag, U.base_unit(comp.unit_of(d)))
     for k, d in comp.declarations.items():
         if isinstance(d, (TableInput, TableOutput)):
@@ -190,8 +190,8 @@ def _find_line(tb: Any, cls: type) -> tuple[int, str]:
 # ----------------------------------------------------------------------- 1. instantiate
 
 
-def _syms(name: str, size: int) -> tuple[ca.SX, list[str]]:
-    if size == 1:
+def _syms(name: str, size: int, vector: bool = False) -> tuple[ca.SX, list[str]]:
+    if size == 1 and not vector:
         s = ca.SX.sym(name)
         return s, [name]
     names = [f"{name}[{i + 1}]" for i in range(size)]
@@ -297,7 +297,7 @@ def _instantiate_one(flat: FlatSystem, path: str, comp: Component) -> None:
             values[k] = views if comp.is_port_array(k) else views[0]
         elif isinstance(d, RealInput):
             ppath = f"{path}.{k}"
-            sym, names = _syms(ppath, d.size)
+            sym, names = _syms(ppath, comp.signal_size(k), comp.is_signal_vector(k))
             unit = comp.unit_of(d)
             for n, s in zip(names, _elements(sym)):
                 flat.add_var(Var(n, s, unit, "input", path, description=d.description))
@@ -308,7 +308,7 @@ def _instantiate_one(flat: FlatSystem, path: str, comp: Component) -> None:
             values[k] = sym
         elif isinstance(d, RealOutput):
             ppath = f"{path}.{k}"
-            sym, names = _syms(ppath, d.size)
+            sym, names = _syms(ppath, comp.signal_size(k), comp.is_signal_vector(k))
             unit = comp.unit_of(d)
             kind = "discrete" if is_block else "output"
             init = comp.initial_outputs() if is_block else {}
@@ -319,7 +319,7 @@ def _instantiate_one(flat: FlatSystem, path: str, comp: Component) -> None:
             if is_block:
                 flat.discrete[ppath] = names
             else:
-                owed += d.size
+                owed += len(names)
                 owed_names += names
             for n in names:
                 flat.ports[n] = PortInfo(n, path, k, "real output", "output", None,

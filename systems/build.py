@@ -283,7 +283,8 @@ def build_graph(ex: Expanded) -> tuple[nx.MultiGraph, dict[str, Component], list
                                        f"its ports: {', '.join(allp)}"])))
             decl = allp[port]
             is_array = (isinstance(decl, Port) and decl.size is not None) or (
-                isinstance(decl, (RealInput, RealOutput)) and decl.size > 1)
+                isinstance(decl, (RealInput, RealOutput)) and
+                (isinstance(decl.size, str) or decl.size > 1))
             if is_array and idx is None:
                 raise NetlistError(f"'{r}': {port} is an array of ports; write {port}[1], "
                                    f"{port}[2], ...", c.where)
@@ -292,7 +293,8 @@ def build_graph(ex: Expanded) -> tuple[nx.MultiGraph, dict[str, Component], list
             if idx is not None:
                 if idx < 1:
                     raise NetlistError(f"'{r}': port arrays count from 1", c.where)
-                if isinstance(decl, (RealInput, RealOutput)) and idx > decl.size:
+                if isinstance(decl, (RealInput, RealOutput)) and \
+                        isinstance(decl.size, int) and idx > decl.size:
                     raise NetlistError(f"'{r}': {port} has {decl.size} elements", c.where)
                 key = (comp, port)
                 max_index[key] = max(max_index.get(key, 0), idx)
@@ -342,12 +344,18 @@ def build_graph(ex: Expanded) -> tuple[nx.MultiGraph, dict[str, Component], list
                 if max_index.get((path, k), 0) > n:
                     raise NetlistError(f"{path}.{k}[{max_index[(path, k)]}] is connected but "
                                        f"{path} has {n} such ports", s.where)
+            elif isinstance(d, (RealInput, RealOutput)) and isinstance(d.size, str):
+                n = comp.signal_size(k)
+                if max_index.get((path, k), 0) > n:
+                    raise NetlistError(f"{path}.{k}[{max_index[(path, k)]}] is connected but "
+                                       f"{path}.{k} has {n} elements ({d.size} = {n})",
+                                       s.where)
         comps[path] = comp
     # unconnected ports that need a connection
     for path, comp in comps.items():
         for k, d in comp.port_decls().items():
-            sig_vec = isinstance(d, (RealInput, RealOutput)) and d.size > 1
-            n = d.size if sig_vec else comp.port_size(k)
+            sig_vec = isinstance(d, (RealInput, RealOutput)) and comp.is_signal_vector(k)
+            n = comp.signal_size(k) if sig_vec else comp.port_size(k)
             for i in range(1, n + 1):
                 pp = f"{path}.{k}[{i}]" if (comp.is_port_array(k) or sig_vec) else \
                     f"{path}.{k}"

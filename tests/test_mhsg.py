@@ -587,3 +587,50 @@ def test_block_update_for_an_inline_three(method):
         assert c.state["qp"]["converged"]
     with pytest.raises(ValueError, match="2 cylinder pressures for n_cyl = 3"):
         c.update(0.0, {}, {**buffers, "p": np.array(p[:2])})
+
+
+SIZED_P = """
+description: An MHSG controller of an n-cylinder engine fed n pressures at constant speed.
+components:
+  crank: {{type: ConstantSpeed, params: {{w_fixed: 104.72 rad/s}}}}
+  rotor: {{type: Inertia, params: {{J: 0.1 kg*m^2}}}}
+  tach: {{type: SpeedSensor}}
+{sources}
+  ctrl: {{type: MHSGController, params: {{period: 720 deg, resolution: 0.5 deg,
+         method: general, n_cyl: {n}, theta_tdc: {tdc}}}}}
+connections:
+  - [crank.flange, rotor.flange_a, tach.flange]
+  - [tach.w, ctrl.w]
+{conns}
+experiment: {{domain: crank, crank: crank.phi, cycles: 2, output_angle: 0.5 deg}}
+"""
+
+
+def _sized_netlist(n: int, connected: int) -> str:
+    tdc = "[" + ", ".join(f"{720 * i / n:g} deg" for i in range(n)) + "]"
+    src = "\n".join(f"  p{i}: {{type: Constant, params: {{k: {1 + i} bar, unit: Pa}}}}"
+                    for i in range(1, connected + 1))
+    con = "\n".join(f"  - [p{i}.y, ctrl.p.{i}]" for i in range(1, connected + 1))
+    return SIZED_P.format(sources=src, n=n, tdc=tdc, conns=con)
+
+
+@pytest.mark.parametrize("n", [3, 6])
+def test_pressure_input_sized_by_the_cylinder_count(netlist, n):
+    """`MHSGController.p` has n_cyl elements: an i3 or i6 netlist connects 3 or 6
+    pressures (and the block sees them all), one pressure too many or too few is a netlist
+    error naming the port."""
+    m = cdasys.load(netlist(f"i{n}.yaml", _sized_netlist(n, n)))
+    r = m.simulate(progress=False)
+    est = m.components["ctrl"].state["estimate"]
+    assert est["indicated"].shape == (1440,)
+    # the pressures of cylinder i = 1 + i bar, all seen: the indicated torque of n
+    # constant pressures
+    from cdasys.components.mhsg.controller import slider_crank_torque
+    ref = sum(slider_crank_torque(np.full(1440, (2 + i) * 1e5), est["angle"] - 4 * math.pi *
+                                  i / n, 0.072, 0.097, 0.1522, 1e5) for i in range(n))
+    assert np.allclose(est["indicated"], ref, rtol=1e-9, atol=1e-9)
+    assert r.time[-1] > 0
+    with pytest.raises(Exception, match=rf"ctrl.p\[{n + 1}\] is connected but ctrl.p has {n}"):
+        cdasys.load(netlist("more.yaml", _sized_netlist(n, n + 1))).compile()
+    with pytest.raises(Exception, match=rf"ctrl.p\[{n}\].*not connected"):
+        cdasys.load(netlist("less.yaml", _sized_netlist(n, n - 1))).compile()

@@ -506,7 +506,7 @@ class MHSGController(SampledBlock):
     Kc = Parameter("1", 1.0, "lead gain K_c")
     omega = Parameter("1", 0.1, "lead attenuation factor (0 < omega < 1)", min=0.0, max=1.0)
     weight = Parameter("1", 1e-4, "limit-aware: weight of the MHSG torque")
-    p = RealInput("Pa", "cylinder pressures (sensors)", size=4)
+    p = RealInput("Pa", "cylinder pressures (sensors), one per cylinder", size="n_cyl")
     w = RealInput("rad/s", "crank speed")
     profile = TableOutput("N*m", size="n", description="MHSG torque set-point, next cycle")
 
