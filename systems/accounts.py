@@ -63,7 +63,7 @@ def account_outputs(model: Any) -> list[str]:
     names: list[str] = []
     for n in _of(model, Cylinder):
         names += [f"{n}.{v}" for v in ("U", "W", "W_cc", "W_rec", "Q_w", "H_fuel", "m_inj",
-                                        "m_conv", "m_a", "m_f", "m_bg")]
+                                        "m_conv", "m_a", "m_f", "m_bg", "x_b")]
     for n in _of(model, Volume):
         names += [f"{n}.{v}" for v in ("U", "m", "mXi[1]", "mXi[2]")]
     for n in _of(model, Ambient):
@@ -271,6 +271,30 @@ def _gross_inflow(res: Result, total: str, i0: int, i1: int, sign: float) -> flo
     summed over the output samples: the throughput of the boundary."""
     d = np.diff(sign * res[total][i0:i1 + 1])
     return float(np.sum(d[d > 0]))
+
+
+def accounts_window(model: Any, res: Result) -> tuple[int, int]:
+    """The output samples (i0, i1) of the last whole cycle (720 deg) whose two ends
+    fall where every cylinder holds one zone (between its merge and its next spark):
+    the charge's energy is then that of its one-zone state, not of two zones in the
+    middle of a burn (whose integration error does not cancel between two cycles
+    that are not yet exactly periodic)."""
+    a = np.degrees(res.angle)
+    n = len(a)
+    one_zone = np.ones(n, dtype=bool)
+    for c in _of(model, Cylinder):
+        if f"{c}.x_b" in res:
+            one_zone &= res[f"{c}.x_b"] == 0.0
+    for i1 in range(n - 1, -1, -1):
+        if a[i1] - a[0] < 720.0 - 1e-9:
+            break
+        if not one_zone[i1]:
+            continue
+        i0 = int(np.argmin(np.abs(a - (a[i1] - 720.0))))
+        if abs(a[i0] - (a[i1] - 720.0)) < 1e-6 and one_zone[i0]:
+            return i0, i1
+    i1 = n - 1
+    return int(np.argmin(np.abs(a - (a[i1] - 720.0)))), i1
 
 
 def accounts(model: Any, res: Result, i0: int, i1: int) -> dict[str, Any]:

@@ -160,7 +160,6 @@ class ClosedCycle:
             self.sim = sim = self.model.simulator(progress=False)
         dae = sim.dae
         self.ip = [dae.p.index(f"cyl.{m}") for m in MULTIPLIERS]
-        kp = dae.x.index("cyl.p")
         # IVC to the spark (the spark event is applied at the end of this run)
         sim.exp.stop_angle = float(self.theta_pre[-1])
         r = sim.run()
@@ -171,8 +170,11 @@ class ClosedCycle:
         # the spark to EVO: one integrator call with the multipliers as parameters
         n = len(self.theta_post)
         grid = np.linspace(0.0, 1.0, n + 1)
+        # the simulator's integrator defaults (Newton to 1 % of the tolerance: with
+        # CVODES's 0.1 the forward sensitivities were 30 % off at rtol 1e-7)
+        from cdasys.solver.simulate import INTEGRATOR_DEFAULTS
         opts = {"reltol": spec.rtol, "abstol": spec.atol, "max_num_steps": 200000,
-                "quad_err_con": True, **(options or {})}
+                "quad_err_con": True, **INTEGRATOR_DEFAULTS, **(options or {})}
         integ = ca.integrator("closed_cycle", sim.plugin, sim.f, 0.0, list(grid[1:]), opts)
         C = ca.MX.sym("C", len(MULTIPLIERS))
         p0 = np.array(dae.p0, dtype=float)
@@ -184,7 +186,16 @@ class ClosedCycle:
         pp = ca.vertcat(ca.DM(p0) + ca.mtimes(ca.DM(sel), C), ca.DM(st["d"]), ca.DM([D, 0.0]),
                         ca.DM(dae.x_nom), ca.DM(dae.z_nom))
         res = integ(x0=ca.DM(sim._dyn_part(st["x"])), z0=ca.DM(st["z"]), p=pp)
-        trace = res["xf"][sim.dyn.index(kp), :].T * float(dae.x_nom[kp])
+        # the pressure is the gas law of the zones: an output of the states
+        from cdasys.solver.dae import output_function
+        p_of = output_function(dae, ["cyl.p"], "closed_cycle_p").map(n)
+        nd = len(sim.dyn)
+        X = ca.MX.zeros(len(dae.x), n)
+        for i, k in enumerate(sim.dyn):
+            X[k, :] = res["xf"][i, :]
+        p_par = ca.vertcat(ca.DM(p0) + ca.mtimes(ca.DM(sel), C), ca.DM(dae.x_nom),
+                           ca.DM(dae.z_nom))
+        trace = p_of(X, ca.MX(0, n), p_par, ca.DM(st["d"]), res["xf"][nd, :]).T
         self._trace = ca.Function("trace", [C], [trace])
         self._jac = ca.Function("trace_jac", [C], [trace, ca.jacobian(trace, C)])
         self.runs = 0

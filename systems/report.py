@@ -150,9 +150,9 @@ def engine_report(model: Any, res: Result) -> dict[str, Any]:
     out["engine"] = eng
     out["report_text"] = report_text(per_cyl, eng)
     # energy, mass and species accounts of the last cycle (systems/accounts.py)
-    from .accounts import accounts, accounts_text
-    idx = np.flatnonzero(last)
-    acc = accounts(model, res, int(idx[0]), int(idx[-1]))
+    from .accounts import accounts, accounts_text, accounts_window
+    i0, i1 = accounts_window(model, res)
+    acc = accounts(model, res, i0, i1)
     out["accounts"] = acc
     out["energy_closure"] = acc["energy_closure"]
     if "loop_species_closure" in acc:

@@ -53,12 +53,13 @@ def test_closed_cycle_compression_is_the_ideal_gas_at_ivc(cc):
 
 def test_sensitivities_match_central_differences(cc):
     """CVODES forward sensitivities of the pressure trace against central differences
-    (h = 1e-3: small enough for the truncation error, large against the integrator's
-    tolerance)."""
+    (h = 1e-2: small enough for the truncation error of a smooth trace, large against
+    the integrator's tolerance: rtol 1e-7 of 50 bar over 2 h is 25 Pa, against a
+    sensitivity scale of 1e5 Pa for the weakest multiplier)."""
     C = np.array([1.15, 1.5, 0.85, 1.3])
     tr, J = cc.trace_and_jacobian(C)
     assert np.allclose(tr, cc.trace(C), rtol=1e-9, atol=1e-3)
-    h = 1e-3
+    h = 1e-2
     for j, name in enumerate(MULTIPLIERS):
         e = np.zeros(4)
         e[j] = h

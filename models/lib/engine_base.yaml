@@ -208,8 +208,11 @@ experiment:
   cycles: 80
   compiled: true
   output_angle: 0.5 deg
-  rtol: 1e-6
-  atol: 1e-8
+  # tolerances: rtol on every state, atol on the states scaled by their nominal values;
+  # the indices within 0.5 % of rtol 1e-9 (benchmarks/bench_engine.py --accuracy), the
+  # energy account closed to 1e-5 of the fuel energy (atol 1e-5 gave 4e-4: docs/pipeline.md)
+  rtol: 1e-4
+  atol: 1e-6
   # The default signals (every one stored lossless on the 0.5 deg grid in results.nc,
   # about 18 MB for a converged run): what the report, the plots and an engine engineer
   # look at first, and every mass of the model (for balances). Ask for more with
