@@ -55,6 +55,8 @@ class Expanded:
     instances: dict[str, str] = field(default_factory=dict)  # subsystem path -> file
     #: every exposed port of every subsystem instance: (full inner ref, where declared)
     exposed: list[tuple[str, str]] = field(default_factory=list)
+    #: the engine data of the top-level netlist (systems/engine.py), or None
+    engine: Any = None
 
 
 class At(NamedTuple):
@@ -203,6 +205,10 @@ def expand(doc: LDict, overrides: Overrides | None = None, prefix: str = "",
     """Replace subsystems by their components, resolve $parameters and ports."""
     overrides = overrides or Overrides()
     budget = _budget or _Budget()
+    eng = None
+    if not prefix:
+        from .engine import apply_engine   # engine data and the cylinder templates
+        eng = apply_engine(doc, overrides)
     bindings = dict(bindings or {})
     start_bindings = dict(start_bindings or {})
     here = Path(getattr(doc, "dir", "."))
@@ -216,7 +222,7 @@ def expand(doc: LDict, overrides: Overrides | None = None, prefix: str = "",
                                "add components: to it")
         _check_bound_names("param", bindings, set(comps), instance)
         _check_bound_names("start", start_bindings, set(comps), instance)
-    out = Expanded({}, [], {}, env, _libraries(doc, here))
+    out = Expanded({}, [], {}, env, _libraries(doc, here), engine=eng)
     inner: dict[str, Expanded] = {}
     for name, spec in comps.items():
         _one_component(doc, name, spec, env, bindings, start_bindings, overrides, prefix,

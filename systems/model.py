@@ -21,6 +21,8 @@ from cdasys.solver.diagnose import check_compiled, explain_failure
 from cdasys.solver.flatten import CompileError
 
 from .build import build_graph, load_library
+from .engine import engine_mode
+from .engine_inject import inject
 from .experiment import (
     EXPERIMENT_KEYS,
     check_experiment,
@@ -46,7 +48,8 @@ class Model:
         self.libraries_loaded: list[Path] = []
         #: "file:line: ..." of what compiles but is likely not what was meant
         self.warnings: list[str] = []
-        self.doc = load_document(self.path)
+        self._doc0 = load_document(self.path)
+        self.doc = self._doc0
         self._overrides = dict(overrides or {})
         self._build()
 
@@ -57,7 +60,13 @@ class Model:
                   (v, f"override {k}") for k, v in self._overrides.items()
                   if k.startswith("experiment.")}
         overrides = Overrides(ov)
+        # the engine's mode selects the modes: overlays of the files (systems/engine.py)
+        mode = engine_mode(self._doc0, overrides)
+        self.doc = load_document(self.path, mode=mode)
         self.expanded = expand(self.doc, overrides)
+        #: the engine data of the netlist (engine: section), or None
+        self.engine = self.expanded.engine
+        inject(self.expanded)
         for lib, where in self.expanded.libraries:
             if not self.allow_libraries:
                 raise NetlistError(f"library {lib.name} not imported: --safe runs no Python "

@@ -16,10 +16,10 @@ from typing import Any
 
 from .yamlio import LDict, LList, NetlistError, clip, did_you_mean, load_yaml, path_kind
 
-_NAME = re.compile(r"[A-Za-z_][\w.\[\]]*")
+_NAME = re.compile(r"[A-Za-z_][\w.\[\]{}]*")
 TOP_KEYS = {"description", "extends", "library", "subsystems", "parameters", "ports",
             "components", "remove", "connections", "disconnect", "experiment",
-            "plots", "summary", "report", "study"}
+            "plots", "summary", "report", "study", "engine", "modes"}
 
 _LIST_OF_NAMES = ("a list of names", "e.g. {key}: [J2, spring]")
 #: section -> (python type, what it must be, an example)
@@ -43,6 +43,9 @@ SHAPES: dict[str, tuple[type, str, str]] = {
     "summary": (list, "a list of signal names", "summary: [J1.w]"),
     "report": (dict, "a mapping", "report: {speed: crank.w}"),
     "study": (dict, "a mapping", "study: {type: mhsg}"),
+    "engine": (dict, "a mapping of engine data",
+               "engine: {cylinders: 4, firing_order: [1, 3, 4, 2], deactivated: [1, 4]}"),
+    "modes": (dict, "a mapping of mode name: overlay", "modes: {cda: {components: ...}}"),
 }
 #: list sections and what each of their items must be
 ITEMS: dict[str, tuple[type, str]] = {
@@ -162,12 +165,42 @@ def check_sections(doc: LDict) -> None:
 def _check_items(section: str, lst: list[Any]) -> None:
     typ, what = ITEMS[section]
     for j, item in enumerate(lst):
+        if section == "connections" and isinstance(item, dict):
+            _check_repeated(item, where_of(lst, j))
+            continue
         ok = isinstance(item, typ) and not isinstance(item, bool)
         if ok and typ is list:
             ok = len(item) >= 2 and all(isinstance(r, str) for r in item)
         if not ok:
             raise NetlistError(f"{section}: each entry must be {what}, not "
                                f"{_kind(item)} '{clip(item, 40)}'", where_of(lst, j))
+
+
+def _check_repeated(item: dict[str, Any], w: str) -> None:
+    """A connection repeated over a set of cylinders: {for: SET, connect: [ports]}."""
+    bad = set(item) - {"for", "connect"}
+    c = item.get("connect")
+    if bad or not isinstance(item.get("for", "all"), str) or not isinstance(c, list) or \
+            len(c) < 2 or not all(isinstance(r, str) for r in c):
+        raise NetlistError("connections: a mapping entry must be {for: SET, connect: [two or "
+                           "more ports]}", w, "e.g. {for: firing, connect: "
+                           "[manifold1.ports.{k+4}, cyl{i}.intake]}")
+
+
+def _check_modes(modes: dict[str, Any], w: str) -> None:
+    for name, ov in modes.items():
+        wn = where_of(modes, name)
+        if name not in ("all", "cda"):
+            raise NetlistError(f"modes: '{clip(name)}' is not a mode", wn,
+                               did_you_mean(name, ("all", "cda")) or "the modes: all, cda")
+        if not isinstance(ov, LDict):
+            raise NetlistError(f"modes: {name} must be a mapping of sections (an overlay)",
+                               wn, "e.g. cda: {components: {valve: {params: {...}}}}")
+        for k in ov:
+            if k in ("extends", "remove", "disconnect", "modes", "engine"):
+                raise NetlistError(f"modes: {name}: '{k}' cannot change with the mode",
+                                   where_of(ov, k), "write it in the netlist itself")
+        check_sections(ov)
 
 
 def _kind(v: Any) -> str:
@@ -205,8 +238,11 @@ def _merge(base: Any, over: Any, deep: set[str] | None = None) -> Any:
     return out
 
 
-def load_document(path: str | Path, _stack: tuple[str, ...] = ()) -> LDict:
-    """A netlist file merged onto the files it extends (relative to its own folder)."""
+def load_document(path: str | Path, _stack: tuple[str, ...] = (),
+                  mode: str | None = None) -> LDict:
+    """A netlist file merged onto the files it extends (relative to its own folder).
+    With `mode`, each file's `modes: {mode: overlay}` is applied right after that file
+    (so the files that extend it still change what the mode sets)."""
     p = Path(path)
     key = str(p.resolve()) if path_kind(p) == "file" else str(p)
     doc = load_yaml(p, str(path))
@@ -214,10 +250,12 @@ def load_document(path: str | Path, _stack: tuple[str, ...] = ()) -> LDict:
         raise NetlistError("a netlist must be a mapping with components: and connections:",
                            f"{path}:1")
     check_sections(doc)
+    if doc.get("modes") is not None:
+        _check_modes(doc["modes"], where_of(doc, "modes"))
     base_names = doc.get("extends")
     if base_names is None:
         doc.dir = p.parent  # type: ignore[attr-defined]
-        return doc
+        return _with_mode(doc, doc, mode)
     bases = base_names if isinstance(base_names, list) else [base_names]
     merged: LDict | None = None
     for b in bases:
@@ -232,13 +270,26 @@ def load_document(path: str | Path, _stack: tuple[str, ...] = ()) -> LDict:
         if bkey in _stack + (key,):
             raise NetlistError(f"{p.name} extends itself (through {clip(b)})", w,
                                "an overlay may not extend a file that extends it")
-        bd = load_document(bp, _stack + (key,))
+        bd = load_document(bp, _stack + (key,), mode)
         merged = bd if merged is None else apply_overlay(merged, bd)
     assert merged is not None
     out = apply_overlay(merged, doc)
     out.dir = p.parent  # type: ignore[attr-defined]
     out.base_dir = getattr(merged, "dir", p.parent)  # type: ignore[attr-defined]
-    return out
+    return _with_mode(out, doc, mode)
+
+
+def _with_mode(out: LDict, own: LDict, mode: str | None) -> LDict:
+    """`out` with the overlay of `mode` from this file's own modes: section."""
+    modes = own.get("modes")
+    if mode is None or not modes or modes.get(mode) is None:
+        return out
+    d = getattr(out, "dir", None)
+    res = apply_overlay(out, modes[mode])
+    res.dir = d if d is not None else getattr(out, "dir", Path("."))  # type: ignore
+    if hasattr(out, "base_dir"):
+        res.base_dir = out.base_dir  # type: ignore[attr-defined]
+    return res
 
 
 def apply_overlay(base: LDict, over: LDict) -> LDict:
@@ -257,7 +308,8 @@ def apply_overlay(base: LDict, over: LDict) -> LDict:
             _disconnect(out, v)
         elif k in ("connections", "plots", "library", "summary"):
             out[k] = _concat(out.get(k), v)
-        elif k in ("experiment", "parameters", "subsystems", "ports", "report", "study"):
+        elif k in ("experiment", "parameters", "subsystems", "ports", "report", "study",
+                   "engine", "modes"):
             out[k] = _merge(out.get(k) or _ldict(), v or _ldict())
         else:
             out[k] = v
@@ -292,9 +344,19 @@ def _remove(out: LDict, names: list[str] | None) -> None:
         conns = out.get("connections") or []
         keep = _llist_like(conns)
         for j, c in enumerate(conns):
-            if not isinstance(c, list) or not any(
-                    normal_ref(r).split(".")[0] == name for r in c):
+            if not isinstance(c, list):
                 _append(keep, c, conns, j)
+                continue
+            # only the removed component's ports leave a set; a set of two or more
+            # remaining ports stays connected (a crank set without one cylinder)
+            rest = [r for r in c if normal_ref(r).split(".")[0] != name]
+            if len(rest) == len(c):
+                _append(keep, c, conns, j)
+            elif len(rest) >= 2:
+                sub = _llist_like(c)
+                sub.extend(rest)
+                sub.lines = [getattr(c, "line", 1)] * len(rest)
+                _append(keep, sub, conns, j)
         out["connections"] = keep
 
 

@@ -8,6 +8,7 @@ import numpy as np
 
 from ..base import ComponentError, Parameter, RealInput, RealOutput, SampledBlock
 from ..fluid.thermo import AFR_STOICH
+from .schedule import Schedule
 
 CYCLE = 4 * math.pi
 
@@ -17,11 +18,13 @@ class CycleMonitor(SampledBlock):
     cylinders' peaks) and the mean crank speed of the cycle just finished, for the
     Chen-Flynn friction (paper Eq. 11 uses cycle values).
 
-    Inputs: p (the cylinder pressures, size n_cyl), w (crank speed), deac (size n_cyl).
+    Inputs: p (the cylinder pressures, size n_cyl), w (crank speed).
     """
 
+    #: parameters set from the netlist's engine: section (systems/engine_inject.py)
+    engine_parameters = {"n_cyl": "cylinders"}
     n_cyl = Parameter(kind="int", default=4, description="number of cylinders")
-    p = RealInput("Pa", "cylinder pressures", size=4)
+    p = RealInput("Pa", "cylinder pressures", size="n_cyl")
     w = RealInput("rad/s", "crank speed")
     PcylMax = RealOutput("Pa", "mean of the firing cylinders' peak pressures")
     N_mean = RealOutput("rad/s", "mean crank speed of the cycle")
@@ -48,10 +51,16 @@ class EngineControl(SampledBlock):
       edges), one set per mode (4: all cylinders, 2: CDA): spark advance (MBT), EGR rate,
       intake and exhaust VVT phases, intercooler coolant set-point, supercharger speed
       (feed-forward of the boost). `tables` in the netlist, see below.
-    - Mode: `mode` (4 or 2) at the start, switched at the cycles in `switch_cycles`
-      (a scheduled 4 -> 2 -> 4 run). In mode 2 the cylinders of `cda_cylinders` get no
-      fuel and no spark, the intake manifold valve closes and the three-way exhaust valve
-      routes their exhaust back to intake manifold 2.
+    - Mode: `mode` ("all" or "cda") at the start, switched all <-> cda at the cycles in
+      `switch_cycles` (a scheduled 4 -> 2 -> 4 run). In mode cda the cylinders of
+      `cda_cylinders` (a 0/1 mask of n_cyl values) get no fuel and no spark, the intake
+      manifold valve closes and the three-way exhaust valve routes their exhaust back to
+      intake manifold 2. `mode_out` is the number of cylinders in use.
+    - Skip-fire (`skip_fire`, n_cyl 0/1 values per cycle of a pattern, 1: fires; from
+      cycle `skip_from`, in mode all): the skipped cylinders get no fuel in that cycle
+      (their spark finds nothing to burn); components/engine/schedule.py.
+    - The engine data (n_cyl, cda_cylinders, mode, switch_cycles, skip_fire, skip_from,
+      V_d) come from the netlist's engine: section (docs/topologies.md).
     - Fuelling for a target equivalence ratio: each firing cylinder's fuel for the next
       cycle is the air it inducted in the last, scaled by the change of its intake
       manifold pressure since (speed-density with a volumetric efficiency learned every
@@ -70,15 +79,23 @@ class EngineControl(SampledBlock):
     BMEP, egr_rate (measured).
     """
 
-    n_cyl = Parameter(kind="int", default=4, description="number of cylinders")
+    engine_parameters = {"n_cyl": "cylinders", "cda_cylinders": "cda_mask", "mode": "mode",
+                         "switch_cycles": "switch_cycles", "skip_fire": "skip_masks",
+                         "skip_from": "skip_from", "V_d": "displacement"}
+    n_cyl = Parameter(kind="int", default=4, description="number of cylinders", min=1)
     V_d = Parameter("m^3", 1.58e-3, "engine displacement", min=0.0, min_inclusive=False)
     BMEP_target = Parameter("Pa", 2e5, "target brake mean effective pressure")
     phi_target = Parameter("1", 1.0, "target equivalence ratio", min=0.1)
-    mode = Parameter(kind="int", default=4, choices=(4, 2), description="mode at the start")
+    mode = Parameter(kind="str", default="all", choices=("all", "cda"),
+                     description="mode at the start: all cylinders, or cda")
     switch_cycles = Parameter("1", [], "cycles at which the mode switches", kind="array",
                               structural=True)
     cda_cylinders = Parameter("1", [1, 0, 0, 1], "1 for each cylinder deactivated in CDA",
                               kind="array", structural=True)
+    skip_fire = Parameter("1", [], "skip-fire pattern: per cycle, 1 for each cylinder that "
+                          "fires (n_cyl values per cycle)", kind="array", structural=True)
+    skip_from = Parameter(kind="int", default=1, description="first cycle of skip-fire",
+                          min=1)
     throttle_start = Parameter("rad", math.radians(8.0), "throttle angle before the loop")
     throttle_min = Parameter("rad", 0.0, "throttle limit, closed")
     throttle_max = Parameter("rad", math.radians(85.0), "throttle limit, open")
@@ -128,15 +145,15 @@ class EngineControl(SampledBlock):
                               description="steady state: for this many cycles in a row")
     torque = RealInput("N*m", "brake torque")
     w = RealInput("rad/s", "crank speed")
-    air = RealInput("kg", "air inducted by each cylinder since the start", size=4)
+    air = RealInput("kg", "air inducted by each cylinder since the start", size="n_cyl")
     map = RealInput("Pa", "intake manifold pressure of each cylinder (0: not measured)",
-                    size=4, default=0.0)
+                    size="n_cyl", default=0.0)
     air_flow = RealInput("kg/s", "fresh air mass flow (throttle)", default=0.0)
     egr_flow = RealInput("kg/s", "EGR mass flow", default=0.0)
     throttle = RealOutput("rad", "throttle angle")
     spark = RealOutput("rad", "spark advance")
-    fuel = RealOutput("kg", "fuel per cycle for each cylinder", size=4)
-    deac = RealOutput("1", "deactivation of each cylinder", size=4)
+    fuel = RealOutput("kg", "fuel per cycle for each cylinder", size="n_cyl")
+    deac = RealOutput("1", "deactivation of each cylinder", size="n_cyl")
     egr_valve = RealOutput("1", "EGR valve opening command")
     vvt_in = RealOutput("rad", "intake cam phase (advance)")
     vvt_ex = RealOutput("rad", "exhaust cam phase (advance)")
@@ -145,7 +162,7 @@ class EngineControl(SampledBlock):
     bypass = RealOutput("1", "supercharger bypass valve command")
     manifold_valve = RealOutput("1", "intake manifold valve command")
     three_way = RealOutput("1", "three-way exhaust valve command (1: recirculate)")
-    mode_out = RealOutput("1", "mode: 4 or 2 cylinders")
+    mode_out = RealOutput("1", "mode: the number of cylinders in use")
     BMEP = RealOutput("Pa", "BMEP of the last cycle")
     egr_rate = RealOutput("1", "EGR rate of the last cycle")
 
@@ -163,22 +180,46 @@ class EngineControl(SampledBlock):
         for name, ax in (("op_speeds", ws), ("op_bmeps", bs)):
             if ax.size > 1 and np.any(np.diff(ax) <= 0):
                 raise ComponentError(f"parameter {name} must increase", hint=f"sort {name}")
+        n = int(P["n_cyl"])
+        cda = np.atleast_1d(np.asarray(P["cda_cylinders"], dtype=float))
+        if cda.size != n or not np.all((cda == 0) | (cda == 1)):
+            raise ComponentError(f"cda_cylinders has {cda.size} values for n_cyl = {n} (one "
+                                 "0/1 per cylinder)", hint="give 1 for each cylinder "
+                                 "deactivated in CDA, 0 for the others")
+        if P["mode"] == "cda" and not cda.any():
+            raise ComponentError("mode cda with no cylinder in cda_cylinders",
+                                 hint="mark the deactivated cylinders with 1")
+        sk = np.atleast_1d(np.asarray(P["skip_fire"], dtype=float))
+        if sk.size % n or not np.all((sk == 0) | (sk == 1)):
+            raise ComponentError(f"skip_fire has {sk.size} values, not n_cyl = {n} 0/1 "
+                                 "values per cycle", hint="one row of n_cyl per cycle")
 
-    def _table(self, name: str, mode: int, w: float, bmep: float) -> float:
+    @property
+    def schedule(self) -> Schedule:
+        """The firing schedule of the run (mode, switches, skip-fire)."""
         P = self.param
-        key = name + ("_cda" if mode == 2 else "")
+        return Schedule(int(P["n_cyl"]), str(P["mode"]),
+                        tuple(np.atleast_1d(np.asarray(P["switch_cycles"], dtype=float))),
+                        tuple(np.atleast_1d(np.asarray(P["cda_cylinders"], dtype=float))),
+                        tuple(np.atleast_1d(np.asarray(P["skip_fire"], dtype=float))),
+                        int(P["skip_from"]))
+
+    def _table(self, name: str, mode: str, w: float, bmep: float) -> float:
+        P = self.param
+        key = name + ("_cda" if mode == "cda" else "")
         ws, bs = np.asarray(P["op_speeds"]), np.asarray(P["op_bmeps"])
         tab = np.asarray(P[key], dtype=float).reshape(len(ws), len(bs))
         rows = [np.interp(bmep, bs, tab[i]) for i in range(len(ws))]
         return float(np.interp(w, ws, rows))
 
-    def _mode_outputs(self, mode: int) -> dict[str, object]:
+    def _mode_outputs(self, mode: str) -> dict[str, object]:
         cda = np.asarray(self.param["cda_cylinders"], dtype=float)
-        deac = cda if mode == 2 else np.zeros_like(cda)
-        return {"deac": deac, "manifold_valve": 0.0 if mode == 2 else 1.0,
-                "three_way": 1.0 if mode == 2 else 0.0, "mode_out": float(mode)}
+        deac = cda if mode == "cda" else np.zeros_like(cda)
+        return {"deac": deac, "manifold_valve": 0.0 if mode == "cda" else 1.0,
+                "three_way": 1.0 if mode == "cda" else 0.0,
+                "mode_out": float(len(cda) - np.sum(deac))}
 
-    def _setpoints(self, mode: int, w: float) -> dict[str, float]:
+    def _setpoints(self, mode: str, w: float) -> dict[str, float]:
         b = self.param["BMEP_target"]
         return {"spark": self._table("spark_table", mode, w, b),
                 "vvt_in": self._table("vvt_in_table", mode, w, b),
@@ -187,7 +228,7 @@ class EngineControl(SampledBlock):
 
     def initial_outputs(self):
         P = self.param
-        mode = int(P["mode"])
+        mode = str(P["mode"])
         out = self._mode_outputs(mode)
         deac = np.asarray(out["deac"])
         boost = self._table("boost_table", mode, 104.72, P["BMEP_target"])
@@ -202,10 +243,8 @@ class EngineControl(SampledBlock):
         st = self.state
         cycle = st.get("cycle", -1) + 1
         st["cycle"] = cycle
-        mode = int(P["mode"])
-        for c in sorted(np.asarray(P["switch_cycles"], dtype=float)):
-            if cycle >= c:
-                mode = 6 - mode                     # 4 <-> 2
+        sched = self.schedule
+        mode = sched.mode_at(cycle)
         out: dict[str, object] = self._mode_outputs(mode)
         deac = np.asarray(out["deac"], dtype=float)
         air_now = np.asarray(inputs["air"], dtype=float)
@@ -229,6 +268,7 @@ class EngineControl(SampledBlock):
                 st["u"] = ff               # feed-forward of the throttle for the new mode
         st["firing"] = deac < 0.5
         fuel = np.where(deac > 0.5, 0.0, np.maximum(air, 0.0) / (AFR_STOICH * P["phi_target"]))
+        fuel = np.where(sched.fuelled(cycle), fuel, 0.0)      # skip-fire: no fuel
         st["mode"] = mode
         span = tb[-1] - tb[0]
         ang = buffers.get("angle")

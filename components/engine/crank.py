@@ -29,6 +29,8 @@ class ChenFlynnFriction(Component):
         C0 [Pa], C1 [1], C2 [Pa/(rad/s)], C3 [Pa/(rad/s)^2]
     """
 
+    #: set from the netlist's engine: section (the cylinders' displacement) unless given
+    engine_parameters = {"V_d": "displacement"}
     V_d = Parameter("m^3", description="engine displacement", min=0.0, min_inclusive=False)
     C0 = Parameter("Pa", 0.5e5, "constant friction MEP")
     C1 = Parameter("1", 0.005, "coefficient of the peak cylinder pressure")

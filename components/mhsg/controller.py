@@ -10,7 +10,9 @@ import numpy as np
 from scipy.linalg import lapack
 
 from ..base import ComponentError, Parameter, RealInput, SampledBlock, TableOutput
+from ..engine.schedule import Schedule
 from .indices import firing_mean, firing_shift, shift_phase
+from .prediction import predict
 
 N_GRID = 1440          # 0.5 deg over a 720 deg cycle
 CYCLE = 4 * math.pi
@@ -471,12 +473,23 @@ class MHSGController(SampledBlock):
     weight -> 0 its MHSG torque is the general target. The dead-time advance follows.
     method = "none": no MHSG torque.
 
-    n_cyl (default 4) must equal the length of theta_tdc.
+    n_cyl (default 4) must equal the length of theta_tdc, the firing TDCs evenly spaced.
+    With an engine: section in the netlist, n_cyl, theta_tdc, V_d and the schedule
+    (mode, cda_cylinders, switch_cycles, skip_fire, skip_from) are its engine data.
+
+    predict = "last_cycle" (default): the engine torque of the next cycle is the last
+    cycle's; "schedule": where the firing schedule (skip-fire, a mode switch) changes a
+    cylinder's event from burning to not or back, its pressure is the last trace of its
+    kind instead (components/mhsg/prediction.py).
 
     Output: `profile`, the MHSG set-point over the next cycle (1440 values from 0 deg).
     The last estimate of the engine torque is kept in `state["estimate"]`.
     """
 
+    engine_parameters = {"n_cyl": "cylinders", "theta_tdc": "tdc", "V_d": "displacement",
+                         "cda_cylinders": "cda_mask", "mode": "mode",
+                         "switch_cycles": "switch_cycles", "skip_fire": "skip_masks",
+                         "skip_from": "skip_from"}
     method = Parameter(kind="str", default="paper",
                        choices=("none", "paper", "general", "limit_aware"),
                        description="which controller")
@@ -506,6 +519,20 @@ class MHSGController(SampledBlock):
     Kc = Parameter("1", 1.0, "lead gain K_c")
     omega = Parameter("1", 0.1, "lead attenuation factor (0 < omega < 1)", min=0.0, max=1.0)
     weight = Parameter("1", 1e-4, "limit-aware: weight of the MHSG torque")
+    predict = Parameter(kind="str", default="last_cycle", choices=("last_cycle", "schedule"),
+                        description="the next cycle's torque: the last cycle's, or from "
+                        "the firing schedule where it changes")
+    mode = Parameter(kind="str", default="all", choices=("all", "cda"),
+                     description="the engine's mode at the start (schedule)")
+    cda_cylinders = Parameter("1", [1, 0, 0, 1], "1 for each cylinder deactivated in CDA",
+                              kind="array", structural=True)
+    switch_cycles = Parameter("1", [], "cycles at which the mode switches", kind="array",
+                              structural=True)
+    skip_fire = Parameter("1", [], "skip-fire pattern (n_cyl 0/1 per cycle, 1: fires)",
+                          kind="array", structural=True)
+    skip_from = Parameter(kind="int", default=1, description="first cycle of skip-fire")
+    injection_lead = Parameter("rad", math.radians(300.0), "injection before firing TDC "
+                               "(the Cylinder's SOI 420 deg): the cycle of an event's fuel")
     p = RealInput("Pa", "cylinder pressures (sensors), one per cylinder", size="n_cyl")
     w = RealInput("rad/s", "crank speed")
     profile = TableOutput("N*m", size="n", description="MHSG torque set-point, next cycle")
@@ -540,6 +567,12 @@ class MHSGController(SampledBlock):
         if n_cyl < 1 or len(tdc) != n_cyl:
             raise ComponentError(f"theta_tdc has {len(tdc)} angles for n_cyl = {n_cyl}",
                                  self.name, "give one firing TDC per cylinder")
+        d = np.diff(np.sort(np.mod(np.degrees(tdc), 720.0)))
+        gaps = np.append(d, 720.0 - np.sum(d))
+        if not np.allclose(gaps, 720.0 / n_cyl, atol=1e-6):
+            raise ComponentError(f"theta_tdc is not evenly spaced by 720 deg / n_cyl = "
+                                 f"{720.0 / n_cyl:g} deg", self.name, "the torque targets "
+                                 "shift by the firing interval of an evenly firing engine")
         meth = self.param["method"]
         if meth == "paper" and n_cyl != 4:
             raise ComponentError(f"method paper is Eq. 14 of the four-cylinder engine; this "
@@ -554,6 +587,15 @@ class MHSGController(SampledBlock):
                                  f"is not a multiple of n_cyl = {n_cyl}", self.name,
                                  "n must be a multiple of 4 n_cyl (the default 1440 is, for "
                                  "n_cyl = 1-6, 8, 9, 10, 12, ...)")
+
+    @property
+    def schedule(self) -> Schedule:
+        """The firing schedule of the engine (the ECU's: components/engine/schedule.py)."""
+        P = self.param
+        arr = lambda k: tuple(np.atleast_1d(np.asarray(P[k], dtype=float)))  # noqa: E731
+        return Schedule(int(P["n_cyl"]), str(P["mode"]), arr("switch_cycles"),
+                        arr("cda_cylinders"), arr("skip_fire"), int(P["skip_from"]),
+                        math.degrees(float(P["injection_lead"])))
 
     @property
     def cylinders(self) -> int:
@@ -638,6 +680,10 @@ class MHSGController(SampledBlock):
             raise ValueError(f"{self.name}: {p.shape[0]} cylinder pressures for n_cyl = "
                              f"{self.cylinders}")
         pg = np.array([np.interp(grid, ang, pi) for pi in p])
+        if P["predict"] == "schedule":
+            pg, changed = predict(self.state, self.schedule, np.degrees(P["theta_tdc"]),
+                                  np.degrees(grid), pg)
+            self.state["predicted_share"] = float(np.mean(changed))
         wg = np.interp(grid, ang, buffers["w"])
         tg = np.interp(grid, ang, buffers["t"])
         parts = self.engine_torque(grid, pg, wg, tg)

@@ -5,16 +5,50 @@ description: >
   collector of cylinders 1 and 4 with the three-way exhaust valve (to the main exhaust, or
   back to manifold 2), main exhaust with HP-EGR (cooler, valve) to manifold 1 and the
   tailpipe; crank with Chen-Flynn friction, brake torque sensor, shaft and dynamometer;
-  ECU and cycle monitor. The mode (4 or 2 cylinders) and the operating point are set by
-  the overlays models/normal.yaml and models/cda.yaml. Firing order 1-3-4-2.
+  ECU and cycle monitor. Firing order 1-3-4-2. The engine data (cylinders, firing order,
+  the cylinders CDA deactivates, the mode) are the engine: section, read by the cylinder
+  templates and every engine-level block; the mode's own settings (start values, leaks,
+  first guesses of the ECU) are the modes: overlays below. The operating point is set by
+  models/normal.yaml and models/cda.yaml (docs/topologies.md).
 
 subsystems:
   CylinderUnit: cylinder_unit.yaml
+
+engine:
+  cylinders: 4
+  firing_order: [1, 3, 4, 2]     # TDC of cylinder 1 at 0 deg, 3 at 180, 4 at 360, 2 at 540
+  deactivated: [1, 4]            # by the CDA mode: manifold 2, collector14, three-way valve
+  mode: all                      # all | cda (switched by --set engine.mode=cda)
 
 parameters:
   speed: 1000 rpm
   bmep: 2 bar
   p_int: {default: 0.35 bar, description: start value of the intake pressures}
+
+# what each mode sets besides the engine data (applied right after this file: a file
+# that extends it can still change any of it)
+modes:
+  all:
+    parameters: {p_int: 0.3 bar}
+    components:
+      ecu: {params: {throttle_start: 4.7 deg}}
+      manifold_valve: {params: {opening_start: 1}}
+      three_way: {params: {x_start: 0}}
+  cda:
+    # The closed loop of the deactivated cylinders (manifold 2, the cylinders, their
+    # exhaust runners, the three-way valve) holds its gas between two leaks: the closed
+    # manifold valve (to manifold 1) and the closed branch of the three-way valve (to the
+    # exhaust). With equal leak areas the flows balance at about 0.74 bar (isentropic
+    # orifice flow, exhaust 1.01 bar / 800 K, manifold 1 0.55 bar, loop 410 K;
+    # docs/mhsg.md); the loop starts there. Its charge sets the gas-spring torque.
+    parameters: {p_int: 0.5 bar, p_loop: 0.74 bar, T_loop: 410 K, leak: 2 mm^2}
+    components:
+      ecu: {params: {throttle_start: 8 deg, fuel_start: 15 mg}}
+      manifold_valve: {params: {opening_start: 0, A_leak: $leak}}
+      three_way: {params: {x_start: 1, A_leak: $leak}}
+      manifold2: {params: {p_start: $p_loop, T_start: $T_loop}}
+      collector14: {params: {p_start: $p_loop, T_start: $T_loop}}
+      "cyl{deactivated}": {params: {p_start: $p_loop, T_start: $T_loop}}
 
 components:
   ambient: {type: Ambient, params: {p: 1.01325 bar, T: 298 K}}
@@ -27,21 +61,21 @@ components:
   throttle: {type: Throttle, params: {D: 48 mm}}
   maf: {type: MassFlowSensor}
   # intake manifolds
+  # manifold 1 feeds the firing cylinders (2 and 3)
   manifold1: {type: Volume, params: {V: 0.9 l, p_start: $p_int, T_start: 310 K, Xi_start: [0, 0]}}
   manifold_valve: {type: CommandedValve, params: {A_open: 12 cm^2}}
   # meters on the boundary of the deactivated cylinders' loop (its mass, species and
   # energy accounts: report: groups: cda_loop)
   loop_meter_in: {type: MassFlowSensor}
   loop_meter_ex: {type: MassFlowSensor}
+  # manifold 2 feeds the deactivated cylinders (1 and 4)
   manifold2: {type: Volume, params: {V: 0.9 l, p_start: $p_int, T_start: 310 K, Xi_start: [0, 0]}}
   map1: {type: PressureSensor}
   map2: {type: PressureSensor}
-  # cylinders
-  cyl1: {type: CylinderUnit, params: {theta_tdc: 0 deg}}
-  cyl2: {type: CylinderUnit, params: {theta_tdc: 540 deg}}
-  cyl3: {type: CylinderUnit, params: {theta_tdc: 180 deg}}
-  cyl4: {type: CylinderUnit, params: {theta_tdc: 360 deg}}
-  # exhaust
+  # the cylinders cyl1..cyl4, each at its firing TDC; built without combustion when it
+  # never fires in the run ({fires}: false for a cylinder deactivated throughout)
+  "cyl{all}": {type: CylinderUnit, params: {theta_tdc: "{tdc}", combustion: "{fires}"}}
+  # exhaust: collector14 collects the deactivated cylinders (1 and 4)
   collector14: {type: Volume, params: {V: 0.4 l, p_start: 1.05 bar, T_start: 800 K, Xi_start: [0, 1]}}
   three_way: {type: ThreeWayValve, params: {A: 10 cm^2}}
   exhaust: {type: Volume, params: {V: 0.8 l, p_start: 1.05 bar, T_start: 800 K, Xi_start: [0, 1]}}
@@ -54,7 +88,7 @@ components:
   egr_meter: {type: MassFlowSensor}
   # crank train and load bench
   crank: {type: Inertia, params: {J: 0.12 kg*m^2}, start: {w: $speed}}
-  friction: {type: ChenFlynnFriction, params: {V_d: 1.58 l}}
+  friction: {type: ChenFlynnFriction}        # V_d: the cylinders' displacement
   brake: {type: TorqueSensor}
   # 48V MHSG on the crank pulley, downstream of the brake torque sensor: the output
   # torque is brake + ratio * T_m (minus the rotor's inertia torque)
@@ -81,7 +115,6 @@ components:
     type: EngineControl
     params:
       period: 720 deg
-      V_d: 1.58 l
       BMEP_target: $bmep
       fuel_start: 9 mg
       throttle_start: 5 deg
@@ -120,35 +153,32 @@ connections:
   - [charge2.ports.2, throttle.port_a]
   - [throttle.port_b, maf.port_a]
   - [maf.port_b, manifold1.ports.1]
-  - [manifold1.ports.2, cyl2.intake]
-  - [manifold1.ports.3, cyl3.intake]
-  - [manifold1.ports.4, loop_meter_in.port_a]
+  - [manifold1.ports.2, loop_meter_in.port_a]
   - [loop_meter_in.port_b, manifold_valve.port_a]
-  - [manifold1.ports.5, map1.port]
+  - [manifold1.ports.3, map1.port]
   - [manifold_valve.port_b, manifold2.ports.1]
-  - [manifold2.ports.2, cyl1.intake]
-  - [manifold2.ports.3, cyl4.intake]
-  - [manifold2.ports.4, map2.port]
+  - [manifold2.ports.2, map2.port]
+  # the cylinders' intakes: the firing ones on manifold 1, the deactivated on manifold 2
+  - {for: firing, connect: ["manifold1.ports.{k+4}", "cyl{i}.intake"]}
+  - {for: deactivated, connect: ["manifold2.ports.{k+3}", "cyl{i}.intake"]}
   # exhaust and the three-way valve
-  - [cyl1.exhaust, collector14.ports.1]
-  - [cyl4.exhaust, collector14.ports.2]
-  - [collector14.ports.3, three_way.inlet]
+  - {for: deactivated, connect: ["cyl{i}.exhaust", "collector14.ports.{k+1}"]}
+  - {for: firing, connect: ["cyl{i}.exhaust", "exhaust.ports.{k+3}"]}
+  - [collector14.ports.1, three_way.inlet]
   - [three_way.out_a, loop_meter_ex.port_a]
   - [loop_meter_ex.port_b, exhaust.ports.1]
-  - [three_way.out_b, manifold2.ports.5]
-  - [cyl2.exhaust, exhaust.ports.2]
-  - [cyl3.exhaust, exhaust.ports.3]
-  - [exhaust.ports.4, tailpipe.port_a]
+  - [three_way.out_b, manifold2.ports.3]
+  - [exhaust.ports.2, tailpipe.port_a]
   - [tailpipe.port_b, ambient.ports.3]
   # HP-EGR from the main exhaust to manifold 1
-  - [exhaust.ports.5, egr_in_meter.port_a]
+  - [exhaust.ports.3, egr_in_meter.port_a]
   - [egr_in_meter.port_b, egr_cooler.port_a]
   - [egr_cooler.port_b, egr_pipe.ports.1]
   - [egr_pipe.ports.2, egr_valve.port_a]
   - [egr_valve.port_b, egr_meter.port_a]
-  - [egr_meter.port_b, manifold1.ports.6]
+  - [egr_meter.port_b, manifold1.ports.4]
   # crank train and load bench
-  - [crank.flange_a, cyl1.crank, cyl2.crank, cyl3.crank, cyl4.crank, friction.flange, tach.flange]
+  - [crank.flange_a, "cyl{all}.crank", friction.flange, tach.flange]
   - [crank.flange_b, brake.flange_a, angle.flange]
   - [brake.flange_b, pulley.flange_crank, output.flange_a]
   - [pulley.flange_mhsg, rotor.flange_a]
@@ -157,46 +187,31 @@ connections:
   - [mhsg.n, battery.n, ground.p]
   - [output.flange_b, shaft.flange_a]
   - [shaft.flange_b, dyno.flange]
-  # control
+  # control: the ECU and the cylinders, one connection per cylinder ({i}) or one set
   - [ecu.throttle, throttle.angle]
-  - [ecu.spark, cyl1.spark, cyl2.spark, cyl3.spark, cyl4.spark]
-  - [ecu.vvt_in, cyl1.vvt_in, cyl2.vvt_in, cyl3.vvt_in, cyl4.vvt_in]
-  - [ecu.vvt_ex, cyl1.vvt_ex, cyl2.vvt_ex, cyl3.vvt_ex, cyl4.vvt_ex]
-  - [ecu.fuel.1, cyl1.fuel]
-  - [ecu.fuel.2, cyl2.fuel]
-  - [ecu.fuel.3, cyl3.fuel]
-  - [ecu.fuel.4, cyl4.fuel]
-  - [ecu.deac.1, cyl1.deac]
-  - [ecu.deac.2, cyl2.deac]
-  - [ecu.deac.3, cyl3.deac]
-  - [ecu.deac.4, cyl4.deac]
+  - [ecu.spark, "cyl{all}.spark"]
+  - [ecu.vvt_in, "cyl{all}.vvt_in"]
+  - [ecu.vvt_ex, "cyl{all}.vvt_ex"]
+  - ["ecu.fuel.{i}", "cyl{i}.fuel"]
+  - ["ecu.deac.{i}", "cyl{i}.deac"]
+  - ["cyl{i}.air", "ecu.air.{i}"]
+  - [map1.p, "ecu.map.{firing}"]
+  - [map2.p, "ecu.map.{deactivated}"]
   - [ecu.egr_valve, egr_valve.command]
   - [ecu.T_ic, intercooler.T_coolant]
   - [ecu.boost_speed, supercharger.speed]
   - [ecu.bypass, bypass.command]
   - [ecu.manifold_valve, manifold_valve.command]
   - [ecu.three_way, three_way.command]
-  - [cyl1.air, ecu.air.1]
-  - [cyl2.air, ecu.air.2]
-  - [cyl3.air, ecu.air.3]
-  - [cyl4.air, ecu.air.4]
-  - [map2.p, ecu.map.1, ecu.map.4]
-  - [map1.p, ecu.map.2, ecu.map.3]
   - [maf.m_flow, ecu.air_flow]
   - [egr_meter.m_flow, ecu.egr_flow]
   - [brake.tau, ecu.torque]
   - [tach.w, ecu.w, monitor.w]
-  - [cyl1.p_cyl, monitor.p.1]
-  - [cyl2.p_cyl, monitor.p.2]
-  - [cyl3.p_cyl, monitor.p.3]
-  - [cyl4.p_cyl, monitor.p.4]
   - [monitor.PcylMax, friction.PcylMax]
   - [monitor.N_mean, friction.N_mean]
-  # MHSG control: pressure sensors every 0.5 deg, a set-point profile per cycle
-  - [cyl1.p_cyl, mhsg_ctrl.p.1]
-  - [cyl2.p_cyl, mhsg_ctrl.p.2]
-  - [cyl3.p_cyl, mhsg_ctrl.p.3]
-  - [cyl4.p_cyl, mhsg_ctrl.p.4]
+  # pressure sensors every 0.5 deg: the cycle monitor and the MHSG controller
+  - ["cyl{i}.p_cyl", "monitor.p.{i}", "mhsg_ctrl.p.{i}"]
+  # MHSG control: a set-point profile per cycle
   - [tach.w, mhsg_ctrl.w, mhsg_cmd.w]
   - [mhsg_ctrl.profile, mhsg_cmd.table]
   - [angle.phi, mhsg_cmd.angle]
@@ -233,7 +248,7 @@ report:
   # volume groups with their own mass and species accounts (systems/accounts.py); the
   # boundary of a group passes through MassFlowSensors
   groups:
-    cda_loop: [manifold_valve, manifold2, map2, cyl1, cyl4, collector14, three_way]
+    cda_loop: [manifold_valve, manifold2, map2, "cyl{deactivated}", collector14, three_way]
 
 plots:
   - {title: Intake and exhaust pressures, ylabel: pressure, x: angle, y: [collector14.p, exhaust.p, manifold1.p, manifold2.p], unit: bar, file: manifolds.png}
