@@ -207,7 +207,7 @@ def expand(doc: LDict, overrides: Overrides | None = None, prefix: str = "",
     budget = _budget or _Budget()
     eng = None
     if not prefix:
-        from .engine import apply_engine   # engine data and the cylinder templates
+        from .engine import apply_engine  # engine data and the cylinder templates
         eng = apply_engine(doc, overrides)
     bindings = dict(bindings or {})
     start_bindings = dict(start_bindings or {})

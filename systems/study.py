@@ -45,9 +45,10 @@ def indices(model: Model, res: Result, ctrl_name: str) -> dict[str, Any]:
     brake = last_cycle(res, "brake.tau")
     tau_m = last_cycle(res, "mhsg.tau_m")
     total = brake + ratio * tau_m
-    out: dict[str, Any] = {"torque_deviation": torque_deviation(total),
+    n_cyl = int(ctrl.param.get("n_cyl", 4))     # TD: the shift by 720 deg / n_cyl
+    out: dict[str, Any] = {"torque_deviation": torque_deviation(total, n_cyl),
                            "peak_to_peak": peak_to_peak(total),
-                           "brake_torque_deviation": torque_deviation(brake)}
+                           "brake_torque_deviation": torque_deviation(brake, n_cyl)}
     a = np.degrees(res.angle)
     grid = np.arange(a[-1] - CYCLE, a[-1], STEP)
     t = np.interp(grid, a, res.time)
@@ -135,7 +136,10 @@ def run_mhsg_study(path: str | Path, out: Path, overrides: dict[str, Any] | None
     models: dict[str, Model] = {}
     for meth in methods:
         ov = dict(overrides or {})
-        ov[f"{ctrl}.method"] = meth
+        # "general+schedule": the method with the next cycle's torque from the schedule
+        ov[f"{ctrl}.method"], _, pred = meth.partition("+")
+        if pred:
+            ov[f"{ctrl}.predict"] = pred
         m = load(path, ov)
         log.info("study: controller %s (%d of %d)", meth, methods.index(meth) + 1,
                  len(methods))
@@ -172,13 +176,19 @@ def run_mhsg_study(path: str | Path, out: Path, overrides: dict[str, Any] | None
                                 "units": {"mhsg_average_power": "kW"}},
         "definitions": "torque of the engine and MHSG = brake torque + pulley ratio x MHSG "
                        "torque on the last cycle (0.5 deg); torque deviation = RMS of "
-                       "T(theta) - T(theta - 180 deg); peak-to-peak = max - min; MHSG "
+                       "T(theta) - T(theta - 720 deg / n_cyl); peak-to-peak = max - min; MHSG "
                        "average power = mean |T_m w_m| (no credit for regeneration)",
         "runs": {m: str(out / m) for m in runs},
         "engine": {m: results[m].summary.get("engine") for m in runs},
         "timings": {m: results[m].summary.get("timings") for m in runs},
     }
     text = study_table(runs)
+    from .transition import study_transitions, transitions_text
+    tr = study_transitions(models["none"], results,
+                           float(models["none"].components[ctrl].param["ratio"]))
+    if tr is not None:
+        summary["transitions"] = tr
+        text += "\n" + transitions_text(tr)
     summary["table"] = text.splitlines()
     log.info("writing the study's plots and summary.json")
     files = study_plots(models, results, ctrl, out)
@@ -197,7 +207,7 @@ def _pct(x: float | None) -> str:
 def study_table(runs: dict[str, dict[str, Any]]) -> str:
     """The table of the study. `clipped T/P`: share of the last cycle where the MHSG's
     set-point is beyond its torque / power limit (and clipped by the machine)."""
-    head = (f"  {'controller':12s} {'TD [N*m]':>10s} {'TD red.':>8s} {'PP [N*m]':>10s} "
+    head = (f"  {'controller':16s} {'TD [N*m]':>10s} {'TD red.':>8s} {'PP [N*m]':>10s} "
             f"{'PP red.':>8s} {'P_avg [kW]':>11s} {'motor/gen [kW]':>15s} "
             f"{'clipped T/P':>12s}")
     lines = [head]
@@ -205,7 +215,7 @@ def study_table(runs: dict[str, dict[str, Any]]) -> str:
         clip = f"{100 * i['setpoint_clipped_torque_share']:4.0f}%/" \
                f"{100 * i['setpoint_clipped_power_share']:3.0f}%"
         lines.append(
-            f"  {m:12s} {i['torque_deviation']:10.2f} "
+            f"  {m:16s} {i['torque_deviation']:10.2f} "
             f"{_pct(i.get('torque_deviation_reduction')):>8s} "
             f"{i['peak_to_peak']:10.2f} {_pct(i.get('peak_to_peak_reduction')):>8s} "
             f"{i['mhsg_average_power'] / 1e3:11.3f} "

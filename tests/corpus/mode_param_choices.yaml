@@ -1,5 +1,5 @@
-# expect: parameter mode: 3 is not one of 4, 2
+# expect: parameter mode: 'three' is not one of all, cda
 # where: --set ecu.mode
-# set: ecu.mode=3
+# set: ecu.mode=three
 # the engine netlist: checked up to the build of its components, fast
 extends: ../../models/normal.yaml

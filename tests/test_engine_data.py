@@ -1,0 +1,183 @@
+"""Engine data in the netlist (issue 12): the engine: section, the cylinder templates,
+the topology switch, remove: of a component in multi-port sets, the firing schedule and
+the controller's prediction from it. Component-level and load-only: no engine run."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import cdasys
+from cdasys.components.engine.schedule import Schedule
+from cdasys.components.mhsg.prediction import PHI, predict
+from cdasys.systems.yamlio import NetlistError
+
+MODELS = Path(__file__).parent.parent / "models"
+
+
+def _signature(m):
+    comps = {n: (type(c).__name__,
+                 {k: v if isinstance(v, str) else
+                  np.nan_to_num(np.asarray(v, dtype=float), nan=-1e300).tolist()
+                  for k, v in c.param.items()},
+                 {k: np.asarray(v).tolist() for k, v in c.start.items()})
+             for n, c in m.components.items()}
+    return comps, sorted(tuple(sorted(c.ports)) for c in m.connections)
+
+
+def test_the_topology_switch_is_one_set_and_exact():
+    """normal.yaml with --set engine.mode=cda is cda.yaml's engine: every component,
+    parameter, start value and connection the same (and the same the other way)."""
+    a = cdasys.load(MODELS / "normal.yaml", {"engine.mode": "cda"})
+    b = cdasys.load(MODELS / "cda.yaml")
+    assert _signature(a) == _signature(b)
+    c = cdasys.load(MODELS / "cda.yaml", {"engine.mode": "all"})
+    assert _signature(c) == _signature(cdasys.load(MODELS / "normal.yaml"))
+    # what the mode sets: valves, deactivated cylinders without combustion, the loop
+    assert b.components["ecu"].param["mode"] == "cda"
+    assert b.components["manifold_valve"].param["opening_start"] == 0.0
+    assert [b.components[f"cyl{i}.cyl"].param["combustion"] for i in (1, 2, 3, 4)] == \
+        [False, True, True, False]
+    assert all(a.components[f"cyl{i}.cyl"].param["combustion"] for i in (1, 2, 3, 4)) is \
+        False
+
+
+def test_a_switching_run_keeps_combustion():
+    m = cdasys.load(MODELS / "mode_switch.yaml")
+    assert all(m.components[f"cyl{i}.cyl"].param["combustion"] for i in range(1, 5))
+    assert list(m.components["ecu"].param["switch_cycles"]) == [12, 28]
+    assert list(m.components["mhsg_ctrl"].param["switch_cycles"]) == [12, 28]
+
+
+@pytest.mark.parametrize("name, n, order, deac", [
+    ("i3", 3, [1, 2, 3], [1]), ("i6", 6, [1, 5, 3, 6, 2, 4], [4, 5, 6])])
+def test_variants_by_yaml_alone(name, n, order, deac):
+    """The variant files: under 60 lines, n cylinder units at the TDCs of the firing
+    order, every engine-level block sized from the engine data, the displacement the
+    cylinders' (pi/4 B^2 S each), the deactivated ones on manifold 2."""
+    f = MODELS / "variants" / f"{name}.yaml"
+    assert len(f.read_text().splitlines()) < 60
+    m = cdasys.load(f)
+    tdc = {c: 720.0 / n * k for k, c in enumerate(order)}
+    for i in range(1, n + 1):
+        cyl = m.components[f"cyl{i}.cyl"]
+        assert math.isclose(math.degrees(cyl.param["theta_tdc"]), tdc[i], abs_tol=1e-9)
+        assert cyl.param["combustion"] is (i not in deac)
+    assert f"cyl{n + 1}.cyl" not in m.components
+    ecu, mon, ctrl = m.components["ecu"], m.components["monitor"], m.components["mhsg_ctrl"]
+    assert ecu.param["n_cyl"] == mon.param["n_cyl"] == ctrl.param["n_cyl"] == n
+    assert list(ecu.param["cda_cylinders"]) == [float(i in deac) for i in range(1, n + 1)]
+    assert np.allclose(np.degrees(ctrl.param["theta_tdc"]), [tdc[i] for i in range(1, n + 1)])
+    Vd = n * math.pi / 4 * 0.072 ** 2 * 0.097
+    for c in (ecu, ctrl, m.components["friction"]):
+        assert math.isclose(c.param["V_d"], Vd, rel_tol=1e-9)
+    sets = [set(c.ports) for c in m.connections]
+    for i in range(1, n + 1):
+        man = "manifold2" if i in deac else "manifold1"
+        assert any(f"cyl{i}.runner_entry.port_a" in s and any(p.startswith(man) for p in s)
+                   for s in sets)
+        assert {f"cyl{i}.cyl.p_cyl", f"monitor.p[{i}]", f"mhsg_ctrl.p[{i}]"} in sets
+    crank = next(s for s in sets if "crank.flange_a" in s)
+    assert {f"cyl{i}.cyl.flange" for i in range(1, n + 1)} <= crank
+
+
+def test_an_overlay_still_changes_what_the_mode_sets(tmp_path):
+    f = tmp_path / "v.yaml"
+    f.write_text(f"extends: {MODELS / 'cda.yaml'}\ncomponents:\n"
+                 "  manifold2: {params: {p_start: 0.6 bar}}\n"
+                 "  cyl4: {params: {C_TFS: 1.2}}\n")
+    m = cdasys.load(f)
+    assert m.components["manifold2"].param["p_start"] == pytest.approx(0.6e5)
+    assert m.components["collector14"].param["p_start"] == pytest.approx(0.74e5)
+    assert m.components["cyl4.cyl"].param["C_TFS"] == 1.2
+    assert m.components["cyl4.cyl"].param["p_start"] == pytest.approx(0.74e5)
+
+
+def test_remove_keeps_the_rest_of_each_multiport_set(tmp_path):
+    """remove: of one component takes only its ports out of multi-port sets: the other
+    members stay connected (the crank set without one cylinder)."""
+    base = tmp_path / "base.yaml"
+    base.write_text("""
+components:
+  src: {type: ConstantTorque, params: {tau_constant: 1 N*m}}
+  J1: {type: Inertia, params: {J: 1 kg*m^2}}
+  J2: {type: Inertia, params: {J: 2 kg*m^2}}
+  J3: {type: Inertia, params: {J: 3 kg*m^2}}
+  d: {type: Damper, params: {d: 1 N*m*s/rad}}
+  fixed: {type: Fixed}
+connections:
+  - [src.flange, J1.flange_a, J2.flange_a, J3.flange_a]
+  - [J3.flange_b, d.flange_a]
+  - [d.flange_b, fixed.flange]
+""")
+    over = tmp_path / "over.yaml"
+    over.write_text("extends: base.yaml\nremove: [J3]\nconnections:\n"
+                    "  - [J2.flange_b, d.flange_a]\n")
+    m = cdasys.load(over)
+    sets = [sorted(c.ports) for c in m.connections]
+    assert sorted(["src.flange", "J1.flange_a", "J2.flange_a"]) in sets
+    assert ["d.flange_b", "fixed.flange"] in sets
+    assert not any("J3" in p for s in sets for p in s)
+    # the rest turns: 1 N*m on 1 + 2 kg*m^2 against the damper
+    r = m.simulate(stop_time="1 s", progress=False)
+    w_exact = 1.0 * (1 - math.exp(-1.0 / 3.0))
+    assert r["J1.w"][-1] == pytest.approx(w_exact, rel=1e-4)
+
+
+def test_schedule_of_skip_fire_and_switches():
+    """Which events burn, from the rules of the ECU: fuel in the cycle of the injection
+    (300 deg before TDC), a spark in the cycle of the spark; skip-fire cuts fuel only."""
+    s = Schedule(4, skip=(1, 1, 1, 1, 0, 1, 1, 0), skip_from=6)
+    assert list(s.fuelled(5)) == [True] * 4
+    assert list(s.fuelled(6)) == [True] * 4 and list(s.fuelled(7)) == [False, True, True, False]
+    assert list(s.fuelled(8)) == [True] * 4
+    # cylinder 1 (TDC 0): the event at 8 * 720 deg is injected at 5460 deg, in cycle 7
+    assert not s.fires(0, 8 * 720.0) and s.fires(0, 9 * 720.0)
+    # cylinder 3 (TDC 180): its event at 7 * 720 + 180 is injected in cycle 6
+    assert s.fires(2, 7 * 720.0 + 180) and s.fires(2, 8 * 720 + 180)
+    # cylinder 4 (TDC 360): injected in the same cycle as its TDC
+    assert not s.fires(3, 7 * 720.0 + 360) and s.fires(3, 8 * 720.0 + 360)
+    sw = Schedule(4, "all", (12, 28), (1, 0, 0, 1))
+    assert sw.mode_at(11) == "all" and sw.mode_at(12) == "cda" and sw.mode_at(28) == "all"
+    assert list(sw.deac(20)) == [1, 0, 0, 1] and not sw.fires(0, 20 * 720.0)
+
+
+def _synthetic(theta: np.ndarray, tdc: np.ndarray, sched: Schedule) -> np.ndarray:
+    """Cylinder pressures made of one bump per event, tall when the event burns: a
+    trace whose next cycle the schedule determines exactly."""
+    p = np.full((len(tdc), len(theta)), 1e5)
+    for i, t0 in enumerate(tdc):
+        te = t0 + 720.0 * np.floor((theta - t0 + 360.0) / 720.0)
+        phi = theta - te
+        amp = np.array([40e5 if sched.fires(i, float(e)) else 15e5 for e in te])
+        p[i] += amp * np.exp(-(phi / 30.0) ** 2)
+    return p
+
+
+def test_prediction_from_the_schedule_is_exact_on_a_synthetic_engine():
+    """With pressures that depend only on each event's kind, the predicted next cycle
+    equals the true one wherever the pattern changes (the last cycle's does not)."""
+    sched = Schedule(4, skip=(1, 1, 1, 1, 0, 1, 1, 0), skip_from=3)
+    tdc = np.array([0.0, 540.0, 180.0, 360.0])
+    store: dict = {}
+    for c in range(2, 10):
+        last = c * 720.0 + np.arange(0, 720.0, 0.5)
+        p_last = _synthetic(last, tdc, sched)
+        pred, changed = predict(store, sched, tdc, last, p_last)
+        true = _synthetic(last + 720.0, tdc, sched)
+        if c >= 5:       # by then the templates of both kinds are seen
+            assert changed.any()
+            assert np.max(np.abs(pred - true)) < 1e-6 * 40e5
+            assert np.max(np.abs(p_last - true)) > 1e5
+    assert len(PHI) == 1440
+
+
+def test_controller_refuses_uneven_firing(tmp_path):
+    f = tmp_path / "u.yaml"
+    f.write_text(f"extends: {MODELS / 'lib/engine_base.yaml'}\nengine:\n  firing_order: null\n"
+                 "  tdc: \"[0, 500, 180, 360] deg\"\n")
+    with pytest.raises(NetlistError, match="not evenly spaced"):
+        cdasys.load(f)
