@@ -176,6 +176,14 @@ def engine_mode(model: Any, res: Result, cyl_names: list[str]) -> dict[str, Any]
             if f"{c}.deac" in res and res[f"{c}.deac"][-1] >= 0.5]
     if out or deac:
         out["deactivated_cylinders"] = deac
+    eng = getattr(model, "engine", None)
+    if eng is not None:        # the netlist's engine data (systems/engine.py)
+        out["engine_data"] = {
+            "cylinders": eng.cylinders, "firing_tdc_deg": eng.tdc,
+            "cda_cylinders": eng.deactivated, "mode_at_start": eng.mode,
+            "switch_cycles": eng.switch_cycles,
+            "skip_fire": {"from": eng.skip_from, "fire": eng.skip_fire} if eng.skip_fire
+            else None}
     return out
 
 
@@ -197,8 +205,15 @@ def report_text(per_cyl: dict[str, Any], eng: dict[str, Any]) -> str:
     op = eng.get("mode")
     if op:
         deac = eng.get("deactivated_cylinders") or []
-        lines.append(f"  mode: {op['value']} cylinders" + (
-            f" (deactivated: {', '.join(deac)})" if deac else " (all firing)"))
+        ed = eng.get("engine_data") or {}
+        n = ed.get("cylinders")
+        lines.append(f"  mode: {op['value']}" + (f" of {n}" if n else "") + " cylinders" + (
+            f" (deactivated: {', '.join(deac)})" if deac else " (all firing)") + (
+            f"; skip-fire from cycle {ed['skip_fire']['from']}: "
+            + " / ".join("-".join(map(str, f)) for f in ed["skip_fire"]["fire"])
+            if ed.get("skip_fire") else "") + (
+            f"; switches at cycles {', '.join(map(str, ed['switch_cycles']))}"
+            if ed.get("switch_cycles") else ""))
     return "\n".join(lines)
 
 

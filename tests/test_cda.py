@@ -109,7 +109,8 @@ def test_supercharged_cda_point(models):
 
 def test_mode_switch_4_2_4_in_one_run(tmp_path_factory, cli_module, timeseries):
     out = tmp_path_factory.mktemp("switch") / "run"
-    p = cli_module("run", "models/mode_switch.yaml", "--out", str(out), "--no-progress")
+    p = cli_module("run", "models/mode_switch.yaml", "--single", "--out", str(out),
+                   "--no-progress")
     assert p.returncode == 0, p.stderr[-2000:]
     ts = timeseries(out)
     masses = [k for k in ts if k.endswith(".m") and not k.startswith("ecu")]
@@ -134,8 +135,9 @@ def test_mode_switch_4_2_4_in_one_run(tmp_path_factory, cli_module, timeseries):
 
 
 def test_swapping_topology_is_one_line(models):
-    """normal.yaml with one setting changed (ecu mode 2) runs as the CDA engine."""
-    r = cdasys.load(models / "normal.yaml", {"ecu.mode": 2, "experiment.cycles": 6,
+    """normal.yaml with one setting changed (engine.mode=cda) runs as the CDA engine
+    (tests/test_engine_data.py: exactly cda.yaml's engine)."""
+    r = cdasys.load(models / "normal.yaml", {"engine.mode": "cda", "experiment.cycles": 6,
                                              "ecu.stop_when_converged": False}
                     ).simulate(progress=False)
     assert r["manifold_valve.opening"][-1] == 0.0

@@ -11,5 +11,6 @@ connections:
   - [ambient.ports.1, charge2.ports.1]
   - [tailpipe.port_b, ambient.ports.2]
 
+engine: {mode: all}
 components:
-  ecu: {params: {mode: 4}}
+  ecu: {params: {throttle_start: 6 deg}}
