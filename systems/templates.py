@@ -127,10 +127,15 @@ def expand_connections(doc: LDict, eng: Engine | None) -> None:
         members = eng.members(set_name, w) if repeat else [0]
         for k, i in enumerate(members, start=1):
             ports: list[str] = []
+            empty = False
             for r in c:
                 r = _INDEX.sub(lambda m, i=i, k=k: _index(m, i, k), str(r)) if repeat \
                     else str(r)
-                ports += _expand_port(r, eng, w)
+                got = _expand_port(r, eng, w)
+                empty = empty or not got
+                ports += got
+            if len(ports) < 2 and empty:
+                continue         # a set with no members (no deactivated cylinders): none
             if len(ports) < 2:
                 raise NetlistError(f"the connection [{clip(', '.join(map(str, c)), 60)}] "
                                    f"has fewer than two ports for cylinder {i}", w)

@@ -1,8 +1,9 @@
 """The general MHSG target on recorded traces of the three engines (issue 12, acceptance
 2): the paper's inline-4 in CDA, the inline-3 with one cylinder off and the inline-6 with
-a bank of three off (tests/data/*_trace.npz: the last cycle of `cdasys run` of
-models/cda.yaml, models/variants/i3.yaml and i6.yaml without MHSG, cylinder pressures,
-crank speed and time on the 0.5 deg grid). The engine torque is the controller's own
+a bank of three off (tests/data/*_trace.npz: the last cycle of `cdasys run` without MHSG,
+cylinder pressures, crank speed and time on the 0.5 deg grid: of models/variants/i3.yaml
+and i6.yaml converged, of models/cda.yaml the 6th cycle of `--single --set
+experiment.cycles=6`, still settling). The engine torque is the controller's own
 estimate from the pressures (Eqs. 9-13), its firing TDCs the model's engine data."""
 
 from __future__ import annotations
