@@ -142,7 +142,7 @@ def test_swapping_topology_is_one_line(models):
                     ).simulate(progress=False)
     assert r["manifold_valve.opening"][-1] == 0.0
     assert r["three_way.x"][-1] == 1.0
-    assert r["ecu.deac[1]"][-1] == 1.0 and r["ecu.deac[2]"][-1] == 0.0
+    assert r["cyl1.cyl.deac"][-1] == 1.0 and r["cyl2.cyl.deac"][-1] == 0.0
 
 
 def test_the_variant_of_the_docs_compiles(models):
