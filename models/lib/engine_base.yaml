@@ -223,11 +223,13 @@ experiment:
   cycles: 80
   compiled: true
   output_angle: 0.5 deg
-  # tolerances: rtol on every state, atol on the states scaled by their nominal values;
-  # the indices within 0.5 % of rtol 1e-9 (benchmarks/bench_engine.py --accuracy), the
-  # energy account closed to 1e-5 of the fuel energy (atol 1e-5 gave 4e-4: docs/pipeline.md)
-  rtol: 1e-4
-  atol: 1e-6
+  # tolerances: rtol on every state, atol on the states scaled by their nominal values.
+  # The global error of a cycle is 10-30 rtol: rtol 1e-4 gave the indices within 0.5 %
+  # of rtol 1e-9, but cycle-to-cycle IMEP changes of 1e-3 to 5e-3 in a converged run
+  # (noise above the 0.1 % steady-state criterion) and 1e-5 still 7e-4; 3e-6 gives 2.5e-4
+  # (docs/pipeline.md)
+  rtol: 3e-6
+  atol: 3e-8
   # The default signals (every one stored lossless on the 0.5 deg grid in results.nc,
   # about 18 MB for a converged run): what the report, the plots and an engine engineer
   # look at first, and every mass of the model (for balances). Ask for more with
