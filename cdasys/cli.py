@@ -2,6 +2,7 @@
 
     cdasys [--version] [-v|-q] COMMAND ...
     cdasys run FILE [--out DIR [--force]] [--set NAME=VALUE ...] [--csv [SIGNALS]] [--mat]
+               [--jobs N]                   (a study's controllers on N processes)
     cdasys check FILE [--set ...] [--verbose]
     cdasys components [NAME]
     cdasys graph FILE [--out FILE.png]          (default: runs/<name>_graph.png)
@@ -152,9 +153,12 @@ def _run_study(args: argparse.Namespace, model: Any) -> int:
     settings: dict[str, Any] = {}
     if args.no_progress or args.quiet:
         settings["progress"] = False
+    if args.jobs is not None and args.jobs < 0:
+        raise CliError("--jobs must be 0 (the available cores) or more")
     t0 = time.perf_counter()
     s = run_mhsg_study(args.file, out, _parse_sets(getattr(args, "set", None) or []),
-                       command=_command(), csv=args.csv, mat=args.mat, **settings)
+                       command=_command(), csv=args.csv, mat=args.mat,
+                       jobs=args.jobs or None, **settings)
     op = s.get("operating_point", {})
     print("  operating point: " + ", ".join(_op_text(k, v) for k, v in op.items()))
     ov = s.get("provenance", {}).get("overrides")
@@ -465,6 +469,10 @@ def make_parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true",
                    help="write into a non-empty --out folder (the files of the earlier "
                         "run there are removed)")
+    r.add_argument("--jobs", "-j", type=int, default=None, metavar="N",
+                   help="a study (models/cda.yaml): run its controllers on N local "
+                        "processes (default: the available cores; 1: one after the "
+                        "other)")
     r.set_defaults(fn=cmd_run)
     c = sub.add_parser("check", help="validate a netlist and print its size, no simulation")
     c.add_argument("file")

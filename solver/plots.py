@@ -21,13 +21,202 @@ def new_figure(figsize: tuple[float, float] = (8, 4.5), nrows: int = 1, ncols: i
     return fig, fig.subplots(nrows, ncols, **kw)
 
 
-def save(fig: Any, path: Path) -> Path:
-    """Lay out and write a figure (PNG) through a temporary name renamed at the end."""
+# margins of the fixed layout, in inches: room for the tick labels and the axis label
+# (left, bottom), the title (top; more with a figure title), between stacked panels
+MARGINS = {"left": 0.85, "right": 0.25, "bottom": 0.6, "top": 0.42, "suptitle": 0.3,
+           "hspace": 0.62, "hspace_shared": 0.42, "wspace": 0.9}
+
+
+def fixed_layout(fig: Any) -> None:
+    """Place the axes with fixed margins (MARGINS, in inches) instead of matplotlib's
+    tight layout, which measures every text with an extra draw (about 40 % of the time
+    of a figure): the figures of cdasys have the labels and titles these margins hold."""
+    axes = [a for a in fig.axes if a.get_subplotspec() is not None]
+    if not axes:
+        return
+    gs = axes[0].get_subplotspec().get_gridspec()
+    nrows, ncols = gs.get_geometry()
+    w, h = fig.get_size_inches()
+    m = MARGINS
+    top = m["top"] + (m["suptitle"] if getattr(fig, "_suptitle", None) is not None else 0)
+    shared = nrows > 1 and all(not a.xaxis.get_ticklabels()[0].get_visible()
+                               for a in axes if a.get_subplotspec().rowspan.stop < nrows
+                               and a.xaxis.get_ticklabels())
+    hs_in = m["hspace_shared"] if shared else m["hspace"]
+    avail = h - m["bottom"] - top
+    ax_h = max((avail - (nrows - 1) * hs_in) / nrows, 0.1)
+    ax_w = max((w - m["left"] - m["right"] - (ncols - 1) * m["wspace"]) / ncols, 0.1)
+    fig.subplots_adjust(left=m["left"] / w, right=1 - m["right"] / w,
+                        bottom=m["bottom"] / h, top=1 - top / h,
+                        hspace=hs_in / ax_h, wspace=m["wspace"] / ax_w)
+
+
+def save(fig: Any, path: Path, layout: str = "fixed") -> Path:
+    """Lay out (`fixed`: `fixed_layout`; `tight`: matplotlib's) and write a figure (PNG)
+    through a temporary name renamed at the end."""
     from .store import atomic_path
-    fig.set_layout_engine("tight")
+    if layout == "tight":
+        fig.set_layout_engine("tight")
+    else:
+        fixed_layout(fig)
+    for ax in fig.axes:
+        _quick_best_legend(ax.get_legend())
     with atomic_path(Path(path)) as tmp:
         fig.savefig(tmp, format=Path(path).suffix.lstrip(".") or "png")
     return Path(path)
+
+
+BEST_LEGEND_POINTS = 2000
+
+
+def _quick_best_legend(leg: Any) -> None:
+    """A legend at loc="best" is placed where it covers the fewest points of the lines;
+    matplotlib counts every point (40,000 a trace over a run: about 40 % of the time of
+    such a figure). Here it counts every k-th, at most BEST_LEGEND_POINTS a line: the
+    same choice but where two places are nearly as good."""
+    orig = getattr(leg, "_auto_legend_data", None)
+    if orig is None or getattr(leg, "_loc", None) != 0:
+        return
+    from matplotlib.path import Path as MPath
+
+    def thinned(renderer: Any) -> Any:
+        bboxes, lines, offsets = orig(renderer)
+        out = []
+        for p in lines:
+            v = p.vertices
+            k = -(-len(v) // BEST_LEGEND_POINTS)
+            out.append(p if k <= 1 or p.codes is not None else
+                       MPath(np.concatenate([v[::k], v[-1:]])))
+        return bboxes, out, offsets
+    leg._auto_legend_data = thinned
+
+
+def plain_log_formatter(**kw: Any) -> Any:
+    """A LogFormatter(**kw) whose labels are plain numbers (0.6, 20, 100): easier to read
+    on an engine's log p - log V than 10^2, and drawn without mathtext."""
+    from matplotlib.ticker import LogFormatter
+
+    class PlainLogFormatter(LogFormatter):
+        def __call__(self, x: float, pos: Any = None) -> str:
+            return f"{x:g}" if super().__call__(x, pos) else ""
+    return PlainLogFormatter(**kw)
+
+
+def preload() -> None:
+    """Import what drawing a figure needs (matplotlib's Figure and Agg canvas, the font
+    list, warm text caches): about 1.5 s, done ahead where nothing waits for it, e.g.
+    while a run integrates."""
+    import io
+
+    import matplotlib.backends.backend_agg  # noqa: F401
+    import matplotlib.figure  # noqa: F401
+    fig, ax = new_figure((2, 1.5))      # and the fonts and text caches warmed
+    ax.plot([0, 1], [0, 1], label="x [N*m]")
+    ax.set(title="cycle", xlabel="crank angle [deg]")
+    ax.legend()
+    fig.savefig(io.BytesIO(), format="png")
+
+
+_PRELOAD: Any = None
+
+
+def preload_in_background() -> None:
+    """`preload` on a thread (the caller goes on); `draw_in_processes` waits for it
+    before forking (a fork during an import would leave the child stuck)."""
+    import threading
+    global _PRELOAD
+
+    def run() -> None:
+        try:
+            preload()
+        except Exception:  # noqa: BLE001 - only a head start
+            pass
+    _PRELOAD = threading.Thread(target=run, name="cdasys-preload", daemon=True)
+    _PRELOAD.start()
+
+
+def draw_in_processes(jobs: list[tuple[str, Any]], processes: int | None = None
+                      ) -> tuple[list[str], list[str]] | None:
+    """Run plot jobs `(name, fn)` (fn() draws and returns the file names written) in
+    forked child processes that take the next job as they finish one. Returns (files
+    in the order of the jobs, errors), or None where fork is not available (the caller
+    draws them itself). Starts them and returns a handle: `finish_drawing(handle)`."""
+    import multiprocessing as mp
+    if not jobs or "fork" not in mp.get_all_start_methods():
+        return None
+    if _PRELOAD is not None:
+        _PRELOAD.join()
+    ctx = mp.get_context("fork")
+    n = max(1, min(processes or _cores(), len(jobs)))
+    nxt = ctx.Value("i", 0)
+    q = ctx.Queue()
+
+    def child() -> None:
+        while True:
+            with nxt.get_lock():
+                i = nxt.value
+                nxt.value += 1
+            if i >= len(jobs):
+                break
+            name, fn = jobs[i]
+            try:
+                q.put((i, list(fn() or []), None))
+            except KeyboardInterrupt:
+                break
+            except BaseException as exc:  # noqa: BLE001 - reported by the parent
+                q.put((i, [], f"{name}: {type(exc).__name__}: {exc}"))
+        q.put(None)
+    procs = [ctx.Process(target=child, daemon=True) for _ in range(n)]
+    for p in procs:
+        p.start()
+    return procs, q, jobs  # type: ignore[return-value]
+
+
+def finish_drawing(handle: Any) -> tuple[list[str], list[str]]:
+    """Wait for `draw_in_processes`: (files in the order of the jobs, errors). A job
+    whose process died is drawn here."""
+    import queue
+    procs, q, jobs = handle
+    done: dict[int, tuple[list[str], str | None]] = {}
+    ended = 0
+    while ended < len(procs):
+        try:
+            msg = q.get(timeout=0.2)
+        except queue.Empty:
+            if any(p.is_alive() for p in procs):
+                continue
+            while True:       # all have exited (one died?): what they sent before
+                try:
+                    msg = q.get(timeout=0.05)
+                except queue.Empty:
+                    break
+                if msg is not None:
+                    done[msg[0]] = (msg[1], msg[2])
+            break
+        if msg is None:
+            ended += 1
+        else:
+            done[msg[0]] = (msg[1], msg[2])
+    for p in procs:
+        p.join()
+    files: list[str] = []
+    errors: list[str] = []
+    for i, (name, fn) in enumerate(jobs):
+        if i not in done:
+            try:
+                done[i] = (list(fn() or []), None)
+            except Exception as exc:  # noqa: BLE001 - a plot must never lose the results
+                done[i] = ([], f"{name}: {type(exc).__name__}: {exc}")
+        files += done[i][0]
+        if done[i][1]:
+            errors.append(done[i][1])
+    return files, errors
+
+
+def _cores() -> int:
+    import os
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else \
+        (os.cpu_count() or 1)
 
 
 def label(name: str) -> str:

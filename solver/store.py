@@ -187,31 +187,112 @@ def _result(get: Any, var_attrs: dict[str, dict[str, Any]], attrs: dict[str, Any
 
 def write_store(res: Result, path: str | Path) -> Path:
     """Write the store to `path`, through a temporary name in the same folder renamed
-    at the end: an interrupted write leaves no truncated file. (Written with h5netcdf
-    directly: the same file as xarray's to_netcdf, without its per-variable overhead.)"""
-    import h5netcdf
+    at the end: an interrupted write leaves no truncated file.
+
+    Written with h5py in the netCDF4 layout that h5netcdf (and the netCDF C library)
+    write: dimension scales with `_Netcdf4Dimid`, `_Netcdf4Coordinates`,
+    `_NCProperties`, creation order tracked; each variable gzip (deflate) compressed
+    with the byte shuffle filter, so that every netCDF4/HDF5 reader decodes it. The
+    chunks are shuffled and deflated here, on threads (`isal`, the ISA-L deflate, when
+    installed: about 8x faster than zlib at a 1.5 % larger file; else zlib), and written
+    as they are with `write_direct_chunk`; tests/test_results.py checks the file
+    against the one xarray writes through h5netcdf."""
+    import h5py
     path = Path(path)
     sizes, coords, dims, attrs = _layout(res)
-    comp = {"compression": "gzip", "compression_opts": ENCODING["complevel"],
-            "shuffle": True}
-    coord_names = " ".join(c for c, (d, _, _) in coords.items() if d == dims and
-                           c not in dims)
-    with atomic_path(path) as tmp, h5netcdf.File(tmp, "w") as f:
-        f.dimensions = dict(sizes)
+    dim_ids = {d: i for i, d in enumerate(sizes)}
+    aux = " ".join(c for c, (d, _, _) in coords.items() if d == dims and c not in dims)
+    # (name, values, dimensions, attributes, compressed): coordinates first
+    items: list[tuple[str, np.ndarray, tuple[str, ...], dict[str, str], bool]] = [
+        (c, np.asarray(v), tuple(d), a, len(d) > 1) for c, (d, v, a) in coords.items()]
+    for n in res.names():
+        a = _attrs(res, n)
+        if aux:
+            a["coordinates"] = aux
+        items.append((n, _values(res, n, sizes), dims, a, True))
+    with atomic_path(path) as tmp, h5py.File(tmp, "w", track_order=True) as f:
         f.attrs.update(attrs)
-        for c, (d, v, a) in coords.items():
-            var = f.create_variable(c, d, data=v, **(comp if len(d) > 1 else {}))
-            var.attrs.update(a)
-        for n in res.names():
-            v = _values(res, n, sizes)
-            # one chunk per variable (< 1 MB for 80 cycles): better compression, less
-            # bookkeeping than many small chunks
-            chunks = v.shape if v.nbytes <= 8 << 20 else True
-            var = f.create_variable(n, dims, data=v, chunks=chunks, **comp)
-            var.attrs.update(_attrs(res, n))
-            if coord_names:
-                var.attrs["coordinates"] = coord_names
+        for name, v, d, _a, _ in items:       # the dimension scales
+            if d == (name,):
+                ds = f.create_dataset(name, data=v, track_order=True)
+                ds.attrs["_Netcdf4Dimid"] = np.array(dim_ids[name], dtype=np.int32)
+                ds.make_scale(name)
+        for (name, v, d, a, _), chunks in zip(items, _encoded(items)):
+            if d == (name,):
+                ds = f[name]
+            else:
+                ds = _create(f, name, v, chunks)
+                for k, dim in enumerate(d):
+                    ds.dims[k].attach_scale(f[dim])
+            ds.attrs["_Netcdf4Coordinates"] = np.array([dim_ids[x] for x in d],
+                                                       dtype=np.int32)
+            ds.attrs.update(a)
+        from cdasys import __version__
+        props = (f"version=2,cdasys={__version__},hdf5={h5py.version.hdf5_version},"
+                 f"h5py={h5py.__version__}")
+        f.attrs["_NCProperties"] = np.array(
+            props, dtype=h5py.string_dtype(encoding="ascii", length=len(props)))
     return path
+
+
+CHUNK_BYTES = 4 << 20     # at most 4 MiB a chunk (a run of 80 cycles: one chunk a signal)
+
+
+def _chunk_shape(shape: tuple[int, ...]) -> tuple[int, ...]:
+    """Whole rows (cycles) per chunk, as many as fit in CHUNK_BYTES."""
+    row = int(np.prod(shape[1:], dtype=np.int64)) * 8 if len(shape) > 1 else 8
+    rows = max(1, min(shape[0], CHUNK_BYTES // max(row, 1)))
+    return (rows, *shape[1:])
+
+
+def _deflate() -> Any:
+    try:
+        from isal import isal_zlib
+        return lambda b: isal_zlib.compress(b, 2)
+    except ImportError:
+        import zlib
+        return lambda b: zlib.compress(b, ENCODING["complevel"])
+
+
+def _encode(v: np.ndarray, deflate: Any) -> list[tuple[tuple[int, ...], bytes]]:
+    """The chunks of `v` as HDF5's shuffle and deflate filters write them: (offset,
+    bytes); the last chunk padded to the full chunk shape."""
+    cs = _chunk_shape(v.shape)
+    out = []
+    for r0 in range(0, v.shape[0], cs[0]):
+        part = v[r0:r0 + cs[0]]
+        if part.shape[0] < cs[0]:
+            pad = np.zeros(cs, dtype=v.dtype)
+            pad[:part.shape[0]] = part
+            part = pad
+        b = np.ascontiguousarray(part).view(np.uint8).reshape(-1, v.dtype.itemsize)
+        out.append(((r0,) + (0,) * (v.ndim - 1), deflate(b.T.tobytes())))
+    return out
+
+
+def _encoded(items: list[Any]) -> Any:
+    """The encoded chunks of each item (None for the uncompressed ones), in order,
+    computed on threads (zlib and ISA-L release the GIL while they deflate)."""
+    from concurrent.futures import ThreadPoolExecutor
+    deflate = _deflate()
+    n = min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+            else (os.cpu_count() or 1), 4)
+    with ThreadPoolExecutor(max(n, 1)) as pool:
+        futs = [pool.submit(_encode, np.asarray(v, dtype=float), deflate) if packed
+                and np.asarray(v).size else None for _, v, _, _, packed in items]
+        for fu in futs:
+            yield None if fu is None else fu.result()
+
+
+def _create(f: Any, name: str, v: np.ndarray, chunks: Any) -> Any:
+    if chunks is None:
+        return f.create_dataset(name, data=v, track_order=True)
+    ds = f.create_dataset(name, shape=v.shape, dtype="<f8", chunks=_chunk_shape(v.shape),
+                          compression="gzip", compression_opts=ENCODING["complevel"],
+                          shuffle=True, fillvalue=0.0, track_order=True)
+    for off, data in chunks:
+        ds.id.write_direct_chunk(off, data)
+    return ds
 
 
 def open_result(path: str | Path) -> Result:

@@ -178,54 +178,49 @@ def _finish_summary(model: Model, res: Result, out: Path, files: list[str]) -> N
 
 
 def _start_plots(model: Model, res: Result, out: Path) -> Any:
-    """Draw the plots in a forked child process while this one writes the results
-    (the two take about as long); None where fork is not available."""
-    import multiprocessing as mp
-    if "fork" not in mp.get_all_start_methods():
-        return None
-    ctx = mp.get_context("fork")
-    q = ctx.SimpleQueue()
-
-    def child() -> None:
-        try:
-            files = _plots(model, res, out)
-            q.put((files, res.summary.get("plot errors", [])))
-        except BaseException as exc:  # noqa: BLE001 - reported by the parent
-            q.put(([], [f"plots: {type(exc).__name__}: {exc}"]))
-    proc = ctx.Process(target=child, daemon=True)
-    proc.start()
-    return proc, q
+    """Start drawing the plots in forked child processes (one a core, each taking the
+    next figure when done) while this one writes the results; None where fork is not
+    available."""
+    from cdasys.solver.plots import draw_in_processes
+    return draw_in_processes(plot_jobs(model, res, out))
 
 
 def _finish_plots(plotting: Any, model: Model, res: Result, out: Path) -> list[str]:
     if plotting is None:
         return _plots(model, res, out)
-    proc, q = plotting
-    proc.join()
-    if q.empty():          # the child died: draw them here
-        return _plots(model, res, out)
-    files, errors = q.get()
+    from cdasys.solver.plots import finish_drawing
+    files, errors = finish_drawing(plotting)
     if errors:
-        res.summary["plot errors"] = errors
+        res.summary.setdefault("plot errors", []).extend(errors)
     return files
 
 
-def _plots(model: Model, res: Result, out: Path) -> list[str]:
+def plot_jobs(model: Model, res: Result, out: Path) -> list[tuple[str, Any]]:
+    """The run's plots as jobs (name, fn() -> files written): the netlist's plots: (or
+    one per unit of signal), then the engine plots."""
     specs = list(model.doc.get("plots") or []) or default_plots(res)
-    files = []
+    jobs: list[tuple[str, Any]] = []
     for i, spec in enumerate(specs):
         if not isinstance(spec, dict):
             continue
         fname = spec.get("file") or f"plot_{i + 1}.png"
-        try:
-            files.append(plot_signals(res, dict(spec), out / fname).name)
-        except Exception as exc:  # a plot must never lose the results
-            res.summary.setdefault("plot errors", []).append(f"{fname}: {exc}")
-    from .report import engine_plots
+        jobs.append((fname, lambda spec=spec, fname=fname:
+                     [plot_signals(res, dict(spec), out / fname).name]))
+    from .report import engine_plot_jobs
     try:
-        files += engine_plots(model, res, out)
+        jobs += engine_plot_jobs(model, res, out)
     except Exception as exc:  # a plot must never lose the results
         res.summary.setdefault("plot errors", []).append(f"engine plots: {exc}")
+    return jobs
+
+
+def _plots(model: Model, res: Result, out: Path) -> list[str]:
+    files = []
+    for name, fn in plot_jobs(model, res, out):
+        try:
+            files += fn()
+        except Exception as exc:  # a plot must never lose the results
+            res.summary.setdefault("plot errors", []).append(f"{name}: {exc}")
     return files
 
 

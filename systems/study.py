@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import json
 import logging
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +23,7 @@ import numpy as np
 
 from cdasys.components.mhsg.indices import mhsg_power, peak_to_peak, torque_deviation
 from cdasys.solver.results import Result, _jsonable
+from cdasys.solver.simulate import SimulationInterrupted
 from cdasys.solver.store import atomic_path
 
 from .model import Model, load
@@ -117,37 +120,116 @@ def operating_point(model: Model, res: Result) -> dict[str, Any]:
     return op
 
 
+@dataclass
+class ControllerRun:
+    """One controller's run of the study, as the study needs it (and as a worker
+    process sends it back): the indices, the run's summary, the last two cycles of the
+    result (every signal; the study's plots), the controller's estimate and desired
+    torque, and the error if the run failed or was interrupted."""
+    method: str
+    folder: str
+    indices: dict[str, Any] = field(default_factory=dict)
+    summary: dict[str, Any] = field(default_factory=dict)
+    result: Result | None = None
+    state: dict[str, Any] = field(default_factory=dict)
+    operating_point: dict[str, Any] = field(default_factory=dict)
+    error: str | None = None
+    interrupted: bool = False
+
+
+def last_cycles(res: Result, n: int = 2) -> Result:
+    """The samples of the last `n` cycles (all signals), with the summary."""
+    a = res.angle
+    sel = slice(None) if a is None else \
+        slice(int(np.searchsorted(a, a[-1] - n * np.radians(CYCLE) - 1e-9)), None)
+    return Result(time=res.time[sel], signals={k: v[sel] for k, v in res.signals.items()},
+                  units=dict(res.units), angle=None if a is None else a[sel],
+                  descriptions=dict(res.descriptions), summary=dict(res.summary),
+                  failed=res.failed)
+
+
+def controller_run(path: str | Path, overrides: dict[str, Any] | None, ctrl: str,
+                   method: str, out: Path, command: list[str] | None = None,
+                   csv: str | None = None, mat: bool = False,
+                   send: Callable[[ControllerRun], None] | None = None,
+                   settings: dict[str, Any] | None = None) -> ControllerRun:
+    """Run the model with the controller `method` and write its run folder `out/method`.
+    `send(run)` gets the run as soon as it is simulated (before its folder is written),
+    so that the study's plots need not wait for the writing."""
+    ov = dict(overrides or {})
+    ov[f"{ctrl}.method"] = method
+    m = load(path, ov)
+    res, err = simulate_run(m, command, **(settings or {}))
+    run = ControllerRun(method, str(out / method))
+    if err is None:
+        run.indices = indices(m, res, ctrl)
+        run.result = last_cycles(res)
+        c = m.components[ctrl]
+        st = getattr(c, "state", None) or {}
+        run.state = {k: st[k] for k in ("estimate", "desired") if st.get(k) is not None}
+        run.operating_point = operating_point(m, res)
+        run.summary = dict(res.summary)
+        if send is not None:
+            send(run)
+    write_run(m, res, out / method, csv=csv, mat=mat)
+    run.summary = {k: v for k, v in res.summary.items() if k != "report_text"}
+    if err is not None:
+        run.error = str(err)
+        run.interrupted = isinstance(err, SimulationInterrupted)
+    return run
+
+
 def run_mhsg_study(path: str | Path, out: Path, overrides: dict[str, Any] | None = None,
                    methods: list[str] | None = None, command: list[str] | None = None,
-                   csv: str | None = None, mat: bool = False,
+                   csv: str | None = None, mat: bool = False, jobs: int | None = 1,
                    **settings: Any) -> dict[str, Any]:
     """Run the model once per controller method (`methods`, default: the netlist's
     study: section), write a run folder per method under `out`, the table, summary.json
-    and the plots. Returns the summary."""
+    and the plots. Returns the summary.
+
+    jobs: processes for the controllers' runs (None or 0: the available cores, at most
+    one per controller; 1: one after the other in this process). The results are the
+    same either way (tests/test_results.py)."""
+    from .study_parallel import run_controllers
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     base = load(path, overrides)
     spec = base.doc.get("study") or {}
     ctrl = str(spec.get("controller", "mhsg_ctrl"))
     methods = list(methods or spec.get("methods", ["none", "paper", "limit_aware"]))
     if "none" not in methods:
         methods.insert(0, "none")
-    runs: dict[str, Any] = {}
-    results: dict[str, Result] = {}
-    models: dict[str, Model] = {}
-    for meth in methods:
-        ov = dict(overrides or {})
-        ov[f"{ctrl}.method"] = meth
-        m = load(path, ov)
-        log.info("study: controller %s (%d of %d)", meth, methods.index(meth) + 1,
-                 len(methods))
-        res, err = simulate_run(m, command, **settings)
-        write_run(m, res, out / meth, csv=csv, mat=mat)
-        if err is not None:
-            err.out = out / meth  # type: ignore[attr-defined]
-            raise err
-        idx = indices(m, res, ctrl)
-        runs[meth] = idx
-        results[meth] = res
-        models[meth] = m
+    ratio = float(base.components[ctrl].param["ratio"])
+    plot_jobs = study_plot_jobs(methods, ratio, out)
+    plotted: dict[str, str | None] = {}
+    early: dict[str, ControllerRun] = {}
+
+    def arrived(run: ControllerRun) -> None:
+        """A controller's run is simulated: draw the study's plots that it completes."""
+        early[run.method] = run
+        for fname, needs, fn in plot_jobs:
+            if fname not in plotted and needs <= set(early):
+                try:
+                    plotted[fname] = fn(early)
+                except Exception as exc:  # noqa: BLE001 - a plot must never lose the results
+                    plotted[fname] = None
+                    plot_errors.append(f"{fname}: {type(exc).__name__}: {exc}")
+    plot_errors: list[str] = []
+    done = run_controllers(path, overrides, ctrl, methods, out, command, csv, mat,
+                           settings, jobs, arrived)
+    # the errors of the runs, a failure before an interrupt before a run not started
+    bad = sorted((r for r in (done[m] for m in methods if m in done) if r.error is not None),
+                 key=lambda r: (r.interrupted, not Path(r.folder).exists()))
+    if bad or len(done) < len(methods):
+        from cdasys.solver.simulate import SimulationError
+        first = bad[0] if bad else None
+        cls = SimulationInterrupted if (first is None or first.interrupted) else \
+            SimulationError
+        msg = f"{first.method}: {first.error}" if first else "interrupted"
+        err = cls(msg)
+        err.out = Path(first.folder) if first else out  # type: ignore[attr-defined]
+        raise err
+    runs = {m: done[m].indices for m in methods}
     base_idx = runs["none"]
     for meth, idx in runs.items():
         if meth == "none":
@@ -155,12 +237,13 @@ def run_mhsg_study(path: str | Path, out: Path, overrides: dict[str, Any] | None
         idx["torque_deviation_reduction"] = 1 - idx["torque_deviation"] / \
             base_idx["torque_deviation"]
         idx["peak_to_peak_reduction"] = 1 - idx["peak_to_peak"] / base_idx["peak_to_peak"]
+    none = done["none"]
     summary = {
         "status": "completed",
-        "provenance": {**(results["none"].summary.get("provenance") or {}),
+        "provenance": {**(none.summary.get("provenance") or {}),
                        "overrides": {str(k): str(v) for k, v in (overrides or {}).items()}},
         "model": str(path),
-        "operating_point": operating_point(models["none"], results["none"]),
+        "operating_point": none.operating_point,
         "controllers": {m: {k: _figure(k, v) for k, v in idx.items()}
                         for m, idx in runs.items()},
         "paper (section 4.5)": {"1000 rpm, 2 bar": {"torque_deviation_reduction": 0.98,
@@ -175,14 +258,19 @@ def run_mhsg_study(path: str | Path, out: Path, overrides: dict[str, Any] | None
                        "T(theta) - T(theta - 180 deg); peak-to-peak = max - min; MHSG "
                        "average power = mean |T_m w_m| (no credit for regeneration)",
         "runs": {m: str(out / m) for m in runs},
-        "engine": {m: results[m].summary.get("engine") for m in runs},
-        "timings": {m: results[m].summary.get("timings") for m in runs},
+        "engine": {m: done[m].summary.get("engine") for m in runs},
+        "timings": {m: done[m].summary.get("timings") for m in runs},
     }
     text = study_table(runs)
     summary["table"] = text.splitlines()
     log.info("writing the study's plots and summary.json")
-    files = study_plots(models, results, ctrl, out)
+    for run in done.values():       # plots not drawn yet (runs that sent nothing early)
+        if run.method not in early:
+            arrived(run)
+    files = [plotted[f] for f, _, _ in plot_jobs if plotted.get(f)]
     summary["plots"] = files
+    if plot_errors:
+        summary["plot errors"] = plot_errors
     summary["files"] = files + ["summary.json"]
     with atomic_path(out / "summary.json") as tmp:
         tmp.write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
@@ -216,4 +304,4 @@ def study_table(runs: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-from .study_plots import study_plots  # noqa: E402  (the plots live in their own file)
+from .study_plots import study_plot_jobs, study_plots  # noqa: E402,F401  (their own file)

@@ -25,8 +25,6 @@ import numpy as np
 from cdasys.solver.plots import new_figure, save
 from cdasys.solver.results import Result
 
-from .model import Model
-
 CYCLE, STEP = 720.0, 0.5
 # one hue per controller: (actual, set-point)
 PAIRS = {"paper": ("#1f77b4", "#9ecae9"), "limit_aware": ("#d62728", "#f4a6a6")}
@@ -67,9 +65,9 @@ def cylinder_pressures(res: Result, out: Path, th: np.ndarray) -> str:
     return _finish(fig, ax, out / "cylinder_pressures.png")
 
 
-def torque_components(models: dict[str, Model], res: Result, ctrl: str, ctrl_m: str,
+def torque_components(res: Result, state: dict[str, Any], ctrl_m: str,
                       out: Path) -> str | None:
-    est = models[ctrl_m].components[ctrl].state.get("estimate")
+    est = state.get("estimate")
     if est is None:
         return None
     fig, ax = new_figure()
@@ -111,7 +109,7 @@ def desired_torque(res: Result, ratio: float, out: Path, th: np.ndarray) -> str:
     return "desired_torque.png"
 
 
-def mhsg_torque(models: dict[str, Model], results: dict[str, Result], ctrl: str,
+def mhsg_torque(results: dict[str, Result], states: dict[str, dict[str, Any]],
                 out: Path, th: np.ndarray) -> str:
     fig, ax = new_figure((8, 5))
     lim = None
@@ -119,7 +117,7 @@ def mhsg_torque(models: dict[str, Model], results: dict[str, Result], ctrl: str,
         if m == "none":
             continue
         dark, light = PAIRS.get(m, ("#2ca02c", "#98df8a"))
-        des = models[m].components[ctrl].state.get("desired")
+        des = states.get(m, {}).get("desired")
         if des is not None and m == "paper":
             ax.plot(th, des, color="k", lw=1.0, ls="--", label="desired, Eq. 14")
         ax.plot(th, _last(r, "mhsg_cmd.y"), color=light, lw=1.6,
@@ -156,17 +154,38 @@ def with_without(results: dict[str, Result], ratio: float, out: Path,
     return "torque_with_without_mhsg.png"
 
 
-def study_plots(models: dict[str, Model], results: dict[str, Result], ctrl: str,
-                out: Path) -> list[str]:
+def study_plot_jobs(methods: list[str], ratio: float, out: Path
+                    ) -> list[tuple[str, set[str], Any]]:
+    """The study's plots as jobs (file, the controller runs it needs, fn(runs) -> file
+    or None), in the order of the summary: each can be drawn as soon as the runs it
+    needs are done. `runs[m]` has `.result` (the run's last cycles) and `.state` (the
+    controller's estimate and desired torque)."""
     th = np.arange(0.0, CYCLE, STEP)
-    ratio = float(models["none"].components[ctrl].param["ratio"])
-    ctrl_m = next((m for m in ("paper", "limit_aware") if m in results), None)
-    files = [cylinder_pressures(results[ctrl_m or "none"], out, th)]
+    ctrl_m = next((m for m in ("paper", "limit_aware") if m in methods), None)
+    ctrls = [m for m in methods if m != "none"]
+
+    def results(runs: dict[str, Any], ms: list[str]) -> dict[str, Result]:
+        return {m: runs[m].result for m in ms}
+    jobs: list[tuple[str, set[str], Any]] = [
+        ("cylinder_pressures.png", {ctrl_m or "none"},
+         lambda runs: cylinder_pressures(runs[ctrl_m or "none"].result, out, th))]
     if ctrl_m:
-        f = torque_components(models, results[ctrl_m], ctrl, ctrl_m, out)
+        jobs.append(("torque_components.png", {ctrl_m}, lambda runs: torque_components(
+            runs[ctrl_m].result, runs[ctrl_m].state, ctrl_m, out)))
+    jobs.append(("desired_torque.png", {"none"},
+                 lambda runs: desired_torque(runs["none"].result, ratio, out, th)))
+    if ctrl_m:
+        jobs.append(("mhsg_torque.png", set(methods), lambda runs: mhsg_torque(
+            results(runs, methods), {m: runs[m].state for m in ctrls}, out, th)))
+    jobs.append(("torque_with_without_mhsg.png", set(methods),
+                 lambda runs: with_without(results(runs, methods), ratio, out, th)))
+    return jobs
+
+
+def study_plots(runs: dict[str, Any], ratio: float, out: Path) -> list[str]:
+    """Draw every plot of the study (runs: as for `study_plot_jobs`)."""
+    files = []
+    for _, _, fn in study_plot_jobs(list(runs), ratio, out):
+        f = fn(runs)
         files += [f] if f else []
-    files.append(desired_torque(results["none"], ratio, out, th))
-    if ctrl_m:
-        files.append(mhsg_torque(models, results, ctrl, out, th))
-    files.append(with_without(results, ratio, out, th))
     return files
