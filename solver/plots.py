@@ -16,9 +16,13 @@ def new_figure(figsize: tuple[float, float] = (8, 4.5), nrows: int = 1, ncols: i
                **kw: Any) -> tuple[Any, Any]:
     """A matplotlib Figure and its axes, outside pyplot: no backend is selected or
     changed (the user's, in a notebook, stays), no figure is left open."""
+    from matplotlib import rc_context
     from matplotlib.figure import Figure
     fig = Figure(figsize=figsize, dpi=110)
-    return fig, fig.subplots(nrows, ncols, **kw)
+    # titles at a fixed height above the axes: the automatic placement measures the
+    # axes' tick labels at every draw (a fifth of the time of a simple figure)
+    with rc_context({"axes.titley": 1.0}):
+        return fig, fig.subplots(nrows, ncols, **kw)
 
 
 # margins of the fixed layout, in inches: room for the tick labels and the axis label
@@ -61,8 +65,12 @@ def save(fig: Any, path: Path, layout: str = "fixed") -> Path:
         fixed_layout(fig)
     for ax in fig.axes:
         _quick_best_legend(ax.get_legend())
+    fmt = Path(path).suffix.lstrip(".") or "png"
+    # PNG deflate level 3: in half the time of the default level 6, files up to 20 %
+    # larger (about 5 % for the plots of an engine run)
+    kw = {"pil_kwargs": {"compress_level": 3}} if fmt == "png" else {}
     with atomic_path(Path(path)) as tmp:
-        fig.savefig(tmp, format=Path(path).suffix.lstrip(".") or "png")
+        fig.savefig(tmp, format=fmt, **kw)
     return Path(path)
 
 
@@ -211,6 +219,21 @@ def finish_drawing(handle: Any) -> tuple[list[str], list[str]]:
         if done[i][1]:
             errors.append(done[i][1])
     return files, errors
+
+
+def abort_drawing(handle: Any, folder: Path) -> None:
+    """Stop the processes of `draw_in_processes` (an interrupt while writing) and remove
+    the temporary file a figure being written left in `folder`."""
+    if handle is None:
+        return
+    procs = handle[0]
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    for p in procs:
+        p.join(timeout=5)
+        for tmp in Path(folder).glob(f".*.{p.pid}.tmp"):
+            tmp.unlink(missing_ok=True)
 
 
 def _cores() -> int:

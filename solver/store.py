@@ -217,16 +217,19 @@ def write_store(res: Result, path: str | Path) -> Path:
                 ds = f.create_dataset(name, data=v, track_order=True)
                 ds.attrs["_Netcdf4Dimid"] = np.array(dim_ids[name], dtype=np.int32)
                 ds.make_scale(name)
+        low = _LowLevel(f)
+        scales = {d: f[d].id for d in sizes}
         for (name, v, d, a, _), chunks in zip(items, _encoded(items)):
             if d == (name,):
-                ds = f[name]
+                dsid = scales[name]
             else:
-                ds = _create(f, name, v, chunks)
+                dsid = low.dataset(name, v, chunks)
                 for k, dim in enumerate(d):
-                    ds.dims[k].attach_scale(f[dim])
-            ds.attrs["_Netcdf4Coordinates"] = np.array([dim_ids[x] for x in d],
-                                                       dtype=np.int32)
-            ds.attrs.update(a)
+                    h5py.h5ds.attach_scale(dsid, scales[dim], k)
+            low.attr(dsid, "_Netcdf4Coordinates",
+                     np.array([dim_ids[x] for x in d], dtype=np.int32))
+            for k, text in a.items():
+                low.attr(dsid, k, text)
         from cdasys import __version__
         props = (f"version=2,cdasys={__version__},hdf5={h5py.version.hdf5_version},"
                  f"h5py={h5py.__version__}")
@@ -284,15 +287,63 @@ def _encoded(items: list[Any]) -> Any:
             yield None if fu is None else fu.result()
 
 
-def _create(f: Any, name: str, v: np.ndarray, chunks: Any) -> Any:
-    if chunks is None:
-        return f.create_dataset(name, data=v, track_order=True)
-    ds = f.create_dataset(name, shape=v.shape, dtype="<f8", chunks=_chunk_shape(v.shape),
-                          compression="gzip", compression_opts=ENCODING["complevel"],
-                          shuffle=True, fillvalue=0.0, track_order=True)
-    for off, data in chunks:
-        ds.id.write_direct_chunk(off, data)
-    return ds
+class _LowLevel:
+    """Datasets and attributes through h5py's low-level API (what h5py's high-level
+    create_dataset and attrs do, without their per-call overhead: a third of the store's
+    time for 200 signals). The same file: variable-length UTF-8 string attributes,
+    attribute creation order tracked, gzip + shuffle, fill value 0."""
+
+    def __init__(self, f: Any):
+        import h5py
+        self.h5 = h5py
+        self.f = f
+        self.lcpl = h5py.h5p.create(h5py.h5p.LINK_CREATE)
+        self.lcpl.set_char_encoding(h5py.h5t.CSET_UTF8)
+        self.str_type = h5py.h5t.py_create(h5py.string_dtype("utf-8"), logical=True)
+        self.str_dtype = h5py.string_dtype("utf-8")
+        self.scalar = h5py.h5s.create(h5py.h5s.SCALAR)
+        self.dcpl: dict[tuple[tuple[int, ...], bool], Any] = {}
+
+    def _dcpl(self, shape: tuple[int, ...], packed: bool) -> Any:
+        h5p = self.h5.h5p
+        key = (shape, packed)
+        if key not in self.dcpl:
+            p = h5p.create(h5p.DATASET_CREATE)
+            p.set_attr_creation_order(h5p.CRT_ORDER_TRACKED | h5p.CRT_ORDER_INDEXED)
+            if packed:
+                p.set_chunk(_chunk_shape(shape))
+                p.set_shuffle()
+                p.set_deflate(ENCODING["complevel"])
+                p.set_fill_value(np.array(0.0))
+            self.dcpl[key] = p
+        return self.dcpl[key]
+
+    def dataset(self, name: str, v: np.ndarray, chunks: Any) -> Any:
+        h5 = self.h5
+        v = np.asarray(v)
+        space = h5.h5s.create_simple(v.shape, v.shape)
+        tid = h5.h5t.py_create(v.dtype.newbyteorder("<") if v.dtype.kind == "f" else
+                               v.dtype)
+        dsid = h5.h5d.create(self.f.id, name.encode("utf-8"), tid, space,
+                             dcpl=self._dcpl(v.shape, chunks is not None), lcpl=self.lcpl)
+        if chunks is None:
+            if v.size:
+                dsid.write(h5.h5s.ALL, h5.h5s.ALL, np.ascontiguousarray(v))
+        else:
+            for off, data in chunks:
+                dsid.write_direct_chunk(off, data)
+        return dsid
+
+    def attr(self, dsid: Any, name: str, value: Any) -> None:
+        h5 = self.h5
+        if isinstance(value, str):
+            aid = h5.h5a.create(dsid, name.encode("utf-8"), self.str_type, self.scalar)
+            aid.write(np.array(value, dtype=self.str_dtype))
+        else:
+            value = np.asarray(value)
+            aid = h5.h5a.create(dsid, name.encode("utf-8"), h5.h5t.py_create(value.dtype),
+                                h5.h5s.create_simple(value.shape))
+            aid.write(np.ascontiguousarray(value))
 
 
 def open_result(path: str | Path) -> Result:

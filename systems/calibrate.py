@@ -482,13 +482,12 @@ def _json(x: Any) -> Any:
 
 
 def plot_traces(data: PressureData, traces: dict[str, list], out: Path) -> list[str]:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from cdasys.solver.plots import new_figure, save
     n = len(data.points)
     cols = min(n, 3)
     rows = math.ceil(n / cols)
-    fig, axs = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.4 * rows), squeeze=False)
+    # outside pyplot: the user's matplotlib backend is never touched
+    fig, axs = new_figure((4.6 * cols, 3.4 * rows), rows, cols, squeeze=False)
     styles = {"grid": ("tab:orange", "--"), "lsq": ("tab:blue", "-")}
     for k, pt in enumerate(data.points):
         ax = axs[k // cols][k % cols]
@@ -509,9 +508,7 @@ def plot_traces(data: PressureData, traces: dict[str, list], out: Path) -> list[
     for k in range(n, rows * cols):
         axs[k // cols][k % cols].axis("off")
     fig.suptitle("Measured cycles (grey), their mean and the calibrated model")
-    fig.tight_layout()
-    fig.savefig(out / "traces.png", dpi=110)
-    plt.close(fig)
+    save(fig, out / "traces.png", layout="tight")
     return ["traces.png"]
 
 

@@ -10,7 +10,6 @@ there (`closed_cycle.closed_cycle`).
 from __future__ import annotations
 
 import multiprocessing as mp
-import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
@@ -49,7 +48,6 @@ class Workers:
                                    "'dask[distributed]'", None) from None
             self._client = Client(self.scheduler, timeout="30s")
         elif self.jobs > 1:
-            os.environ.setdefault("MPLBACKEND", "Agg")
             self._pool = ProcessPoolExecutor(max_workers=self.jobs,
                                              mp_context=mp.get_context("spawn"))
         return self

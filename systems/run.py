@@ -136,12 +136,14 @@ def write_run(model: Model, res: Result, out: Path, csv: str | None = None,
     t0 = time.perf_counter()
     files: list[str] = []
     doing = "results.nc"
+    plotting = None
     try:
         log.info("writing %s/ (%d signals x %d samples)", out, len(res.names()),
                  len(res.time))
-        plotting = _start_plots(model, res, out)   # in a child process when it can
+        plotting = _start_plots(model, res, out)   # in child processes when it can
         res.write_store(out / "results.nc")
         files.append("results.nc")
+        t_store = time.perf_counter() - t0
         if csv is not None:
             doing = "timeseries.csv"
             res.write_csv(out / doing, csv_names(res, csv))
@@ -151,19 +153,27 @@ def write_run(model: Model, res: Result, out: Path, csv: str | None = None,
             res.write_mat(out / doing)
             files.append(doing)
         doing = "the plots"
+        t1 = time.perf_counter()
         files += _finish_plots(plotting, model, res, out)
+        t_plots = time.perf_counter() - t1
         if res.summary.get("cylinders"):
             from .report import write_cylinder_table
             write_cylinder_table(res.summary["cylinders"], out / "cylinders.csv")
             files.append("cylinders.csv")
     except KeyboardInterrupt:
+        from cdasys.solver.plots import abort_drawing
+        abort_drawing(plotting, out)
         res.summary["status"] = "interrupted"
         res.summary["reason"] = f"interrupted while writing {doing}; the files listed " \
                                 "are complete"
         _finish_summary(model, res, out, files)
         raise
-    res.summary.setdefault("timings", {})["writing"] = quantity(time.perf_counter() - t0,
-                                                                "s")
+    wr = quantity(time.perf_counter() - t0, "s")
+    # the store's writing, and the wait for the plots (drawn meanwhile) after it
+    wr["of_which"] = {"results.nc": round(t_store, 4), "waiting_for_plots": round(t_plots, 4)}
+    res.summary.setdefault("timings", {})["writing"] = wr
+    log.debug("wrote %s/ in %.2f s (results.nc %.2f s, then %.2f s waiting for the "
+              "plots)", out, wr["value"], t_store, t_plots)
     _finish_summary(model, res, out, files)
     return out
 

@@ -138,7 +138,9 @@ def _in_processes(path: str | Path, overrides: dict[str, Any] | None, ctrl: str,
         stop.set()
         stop_pool(pool)
         raise
-    pool.shutdown(wait=False)      # the idle workers exit while the study writes
+    # the workers are idle: stopped, rather than waited for while their interpreters
+    # tear down (0.3-0.5 s of CPU each, when the study's last plots want it)
+    stop_pool(pool)
     return done
 
 

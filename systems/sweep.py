@@ -170,7 +170,6 @@ def run_point(model: str, overrides: dict[str, Any], folder: str) -> dict[str, A
     """Run one operating point (in a worker process): the model's MHSG study when it has
     one, else a single run. Returns the row of the table; never raises (an error is a
     row with `error`)."""
-    os.environ.setdefault("MPLBACKEND", "Agg")
     t0 = time.perf_counter()
     ov = dict(overrides)
     methods = ov.pop("__methods__", None)
@@ -441,10 +440,9 @@ def write_maps(sweep: Sweep, out: Path) -> list[str]:
     """The paper's Fig. 18: maps over the first two grid axes of the torque deviation
     reduction, the peak-to-peak reduction and the MHSG average power, one panel per
     controller (a line plot for a one-axis sweep)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
+
+    from cdasys.solver.plots import new_figure, save
     pts = sweep.points()
     recs = [_read_point(out, pt) for pt in pts]
     meths = [m for m in ("paper", "limit_aware")
@@ -454,8 +452,8 @@ def write_maps(sweep: Sweep, out: Path) -> list[str]:
     files = []
     ax_names = [a[0] for a in sweep.axes]
     for key, label, scale in MAPS:
-        fig, axs = plt.subplots(1, len(meths), figsize=(5.2 * len(meths), 4.2), dpi=110,
-                                squeeze=False)
+        # outside pyplot: the user's matplotlib backend is never touched
+        fig, axs = new_figure((5.2 * len(meths), 4.2), 1, len(meths), squeeze=False)
         vals_all = [(r.get("row") or {}).get(f"{m}.{key}") for m in meths for r in recs]
         finite = [v * scale for v in vals_all if isinstance(v, (int, float))]
         vmin, vmax = (min(finite), max(finite)) if finite else (0, 1)
@@ -496,9 +494,7 @@ def write_maps(sweep: Sweep, out: Path) -> list[str]:
         import textwrap
         title = f"{sweep.description or sweep.path.stem} ({', '.join(ax_names)})"
         fig.suptitle("\n".join(textwrap.wrap(title, 60 * len(meths))), fontsize=9)
-        fig.tight_layout()
         name = f"map_{key}.png"
-        fig.savefig(out / name)
-        plt.close(fig)
+        save(fig, out / name, layout="tight")
         files.append(name)
     return files

@@ -218,10 +218,10 @@ def test_piped_run_shows_phases_and_progress_and_ctrl_c_is_an_interrupt(netlist,
 
 
 def test_interrupt_while_writing_leaves_no_truncated_file(tmp_path, monkeypatch):
-    import h5netcdf
+    import h5py
 
     from cdasys import cli
-    real = h5netcdf.File.create_variable
+    real = h5py.Group.create_dataset
     calls = {"n": 0}
 
     def flaky(self, *a, **k):
@@ -229,7 +229,7 @@ def test_interrupt_while_writing_leaves_no_truncated_file(tmp_path, monkeypatch)
         if calls["n"] > 5:
             raise KeyboardInterrupt
         return real(self, *a, **k)
-    monkeypatch.setattr(h5netcdf.File, "create_variable", flaky)
+    monkeypatch.setattr(h5py.Group, "create_dataset", flaky)
     out = tmp_path / "r"
     assert cli.main(["-q", "run", str(TWO), "--out", str(out), "--no-progress"]) == 130
     assert not (out / "results.nc").exists()
