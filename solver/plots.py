@@ -144,11 +144,12 @@ def preload_in_background() -> None:
 
 
 def draw_in_processes(jobs: list[tuple[str, Any]], processes: int | None = None
-                      ) -> tuple[list[str], list[str]] | None:
-    """Run plot jobs `(name, fn)` (fn() draws and returns the file names written) in
-    forked child processes that take the next job as they finish one. Returns (files
-    in the order of the jobs, errors), or None where fork is not available (the caller
-    draws them itself). Starts them and returns a handle: `finish_drawing(handle)`."""
+                      ) -> Any:
+    """Start plot jobs `(name, fn)` (fn() draws and returns the file names written) in
+    forked child processes (one a core) that take the next job as they finish one; a
+    handle for `finish_drawing`, or None where fork is not available (the caller draws
+    them itself). Each child sends its results through a pipe of its own: a child that
+    dies loses only the job it was drawing (drawn again by `finish_drawing`)."""
     import multiprocessing as mp
     if not jobs or "fork" not in mp.get_all_start_methods():
         return None
@@ -157,9 +158,8 @@ def draw_in_processes(jobs: list[tuple[str, Any]], processes: int | None = None
     ctx = mp.get_context("fork")
     n = max(1, min(processes or _cores(), len(jobs)))
     nxt = ctx.Value("i", 0)
-    q = ctx.Queue()
 
-    def child() -> None:
+    def child(conn: Any) -> None:
         while True:
             with nxt.get_lock():
                 i = nxt.value
@@ -168,43 +168,38 @@ def draw_in_processes(jobs: list[tuple[str, Any]], processes: int | None = None
                 break
             name, fn = jobs[i]
             try:
-                q.put((i, list(fn() or []), None))
+                conn.send((i, list(fn() or []), None))
             except KeyboardInterrupt:
                 break
             except BaseException as exc:  # noqa: BLE001 - reported by the parent
-                q.put((i, [], f"{name}: {type(exc).__name__}: {exc}"))
-        q.put(None)
-    procs = [ctx.Process(target=child, daemon=True) for _ in range(n)]
-    for p in procs:
+                conn.send((i, [], f"{name}: {type(exc).__name__}: {exc}"))
+        conn.close()
+    procs, conns = [], []
+    for _ in range(n):
+        r, w = ctx.Pipe(duplex=False)
+        p = ctx.Process(target=child, args=(w,), daemon=True)
         p.start()
-    return procs, q, jobs  # type: ignore[return-value]
+        w.close()
+        procs.append(p)
+        conns.append(r)
+    return procs, conns, jobs
 
 
 def finish_drawing(handle: Any) -> tuple[list[str], list[str]]:
     """Wait for `draw_in_processes`: (files in the order of the jobs, errors). A job
     whose process died is drawn here."""
-    import queue
-    procs, q, jobs = handle
+    from multiprocessing.connection import wait
+    procs, conns, jobs = handle
     done: dict[int, tuple[list[str], str | None]] = {}
-    ended = 0
-    while ended < len(procs):
-        try:
-            msg = q.get(timeout=0.2)
-        except queue.Empty:
-            if any(p.is_alive() for p in procs):
-                continue
-            while True:       # all have exited (one died?): what they sent before
-                try:
-                    msg = q.get(timeout=0.05)
-                except queue.Empty:
-                    break
-                if msg is not None:
-                    done[msg[0]] = (msg[1], msg[2])
-            break
-        if msg is None:
-            ended += 1
-        else:
-            done[msg[0]] = (msg[1], msg[2])
+    open_ = list(conns)
+    while open_:
+        for c in wait(open_):
+            try:
+                i, files, err = c.recv()
+                done[i] = (files, err)
+            except (EOFError, OSError):     # the child has finished (or died)
+                open_.remove(c)
+                c.close()
     for p in procs:
         p.join()
     files: list[str] = []

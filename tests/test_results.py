@@ -221,15 +221,15 @@ def test_interrupt_while_writing_leaves_no_truncated_file(tmp_path, monkeypatch)
     import h5py
 
     from cdasys import cli
-    real = h5py.Group.create_dataset
+    real = h5py.h5d.create
     calls = {"n": 0}
 
-    def flaky(self, *a, **k):
+    def flaky(*a, **k):
         calls["n"] += 1
-        if calls["n"] > 5:
+        if calls["n"] > 2:
             raise KeyboardInterrupt
-        return real(self, *a, **k)
-    monkeypatch.setattr(h5py.Group, "create_dataset", flaky)
+        return real(*a, **k)
+    monkeypatch.setattr(h5py.h5d, "create", flaky)
     out = tmp_path / "r"
     assert cli.main(["-q", "run", str(TWO), "--out", str(out), "--no-progress"]) == 130
     assert not (out / "results.nc").exists()
@@ -284,3 +284,158 @@ def test_bench_library_components_and_graph_folder(cli, netlist, tmp_path):
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "runs/two_inertias_graph.png").exists()
     assert not list(tmp_path.glob("*.png"))
+
+
+# -- the writer of results.nc, the plots, the study's controllers in parallel -----------
+
+def _engine_result(cycles: float = 2.5, names: int = 4):
+    """A Result on the 0.5 deg crank-angle grid, ending inside a cycle (padded)."""
+    from cdasys.solver.results import Result
+    rng = np.random.default_rng(1)
+    n = int(round(cycles * 1440)) + 1
+    angle = np.arange(n) * np.radians(0.5)
+    sig = {f"s{i}.x": rng.normal(size=n) * 10 ** i for i in range(names)}
+    sig["k.c"] = np.full(n, 3.0)
+    units = {k: "N*m" for k in sig} | {"k.c": "1"}
+    return Result(time=angle / 100.0, signals=sig, units=units, angle=angle,
+                  descriptions={k: f"signal {k}" for k in sig},
+                  summary={"status": "completed", "model": "m.yaml"})
+
+
+def test_store_is_the_netcdf4_file_that_xarray_writes(tmp_path, monkeypatch):
+    """results.nc is written with h5py directly (chunks deflated on threads): the same
+    Dataset as xarray writes through h5netcdf, for the engine layout (a padded last
+    cycle, several chunks a signal) and the time layout."""
+    import h5py
+    import xarray as xr
+
+    from cdasys.solver import store
+    from cdasys.solver.results import Result
+    monkeypatch.setattr(store, "CHUNK_BYTES", 2 * 1441 * 8)     # 2 cycles a chunk
+    eng = _engine_result()
+    t = np.linspace(0, 1, 1001)
+    timed = Result(time=t, signals={"a.w": np.sin(t), "b.p": np.cos(t) * 1e5},
+                   units={"a.w": "rad/s", "b.p": "Pa"}, summary={"status": "completed"})
+    for name, res in (("engine", eng), ("time", timed)):
+        ours, theirs = tmp_path / f"{name}.nc", tmp_path / f"{name}-xr.nc"
+        store.write_store(res, ours)
+        ds = res.to_xarray()
+        ds.to_netcdf(theirs, engine="h5netcdf", encoding={
+            v: {"_FillValue": None} for v in [*ds.data_vars, *ds.coords]})
+        with xr.open_dataset(ours, engine="h5netcdf") as a, \
+                xr.open_dataset(theirs, engine="h5netcdf") as b:
+            xr.testing.assert_identical(a, b)
+        back = open_result(ours)
+        for n in res.names():
+            np.testing.assert_array_equal(back[n], res[n])
+        np.testing.assert_array_equal(back.time, res.time)
+    with h5py.File(tmp_path / "engine.nc") as f:
+        v = f["s1.x"]
+        assert v.chunks == (2, 1441) and v.compression == "gzip" and v.shuffle
+        assert v.shape == (3, 1441) and np.isnan(v[2, -1])      # the padding
+        assert f["cycle"].attrs["_Netcdf4Dimid"] == 0
+        assert "_NCProperties" in f.attrs
+
+
+def _write_png(path: Path) -> list[str]:
+    from cdasys.solver.plots import new_figure, save
+    fig, ax = new_figure()
+    ax.plot(np.arange(10), label="x")
+    ax.legend()
+    save(fig, path)
+    return [path.name]
+
+
+def test_plots_drawn_in_processes_keep_order_errors_and_survive_a_dead_process(tmp_path):
+    from cdasys.solver.plots import draw_in_processes, finish_drawing
+
+    def boom() -> list[str]:
+        raise ValueError("no such signal")
+    jobs = [("a.png", lambda: _write_png(tmp_path / "a.png")),
+            ("bad.png", boom),
+            ("dies.png", lambda: os._exit(3) if os.getpid() != parent else
+             _write_png(tmp_path / "dies.png")),
+            ("b.png", lambda: _write_png(tmp_path / "b.png"))]
+    parent = os.getpid()
+    h = draw_in_processes(jobs, 2)
+    assert h is not None
+    files, errors = finish_drawing(h)
+    # a.png and b.png by the children; dies.png again here after its process died
+    # (b.png too when the same process had it next)
+    assert files == ["a.png", "dies.png", "b.png"]
+    assert errors == ["bad.png: ValueError: no such signal"]
+    assert all((tmp_path / f).stat().st_size > 1000 for f in files)
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+SWEEP_PLOTS = """
+import json, sys
+import matplotlib
+matplotlib.use("svg")
+from pathlib import Path
+import numpy as np
+from types import SimpleNamespace
+from cdasys.systems.sweep import Sweep, point_key, write_maps
+from cdasys.systems.calibrate import plot_traces
+out = Path(sys.argv[1])
+sw = Sweep(Path("s.yaml"), Path("m.yaml"), [("speed", "rpm", [1000.0, 2000.0]),
+                                             ("bmep", "bar", [2.0, 3.0])])
+(out / "points").mkdir(parents=True)
+for i, pt in enumerate(sw.points()):
+    row = {f"{m}.{k}": 0.1 * i + j for j, m in enumerate(("paper", "limit_aware"))
+           for k in ("torque_deviation_reduction", "peak_to_peak_reduction",
+                     "mhsg_average_power")}
+    (out / "points" / f"{point_key(pt)}.json").write_text(json.dumps(
+        {"ok": True, "row": row}))
+maps = write_maps(sw, out)
+th = np.linspace(-180, 180, 721)
+p = 1e5 * (1 + 20 * np.exp(-(th / 30) ** 2))
+pt = SimpleNamespace(name="p1", mode=4, theta=th, cycles=np.vstack([p, 1.01 * p]),
+                     mean=p)
+traces = plot_traces(SimpleNamespace(points=[pt]), {"lsq": [(th, p)]}, out)
+print(matplotlib.get_backend(), len(maps), traces)
+"""
+
+
+def test_sweep_maps_and_calibration_traces_leave_the_backend_alone(tmp_path):
+    """cdasys sweep and cdasys calibrate draw outside pyplot: a backend the user chose
+    stays (they used to call matplotlib.use("Agg"))."""
+    p = subprocess.run([sys.executable, "-c", SWEEP_PLOTS, str(tmp_path)],
+                       capture_output=True, text=True, cwd=ROOT,
+                       env={**os.environ, "MPLBACKEND": ""})
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split() == ["svg", "3", "['traces.png']"], p.stdout
+    assert (tmp_path / "map_mhsg_average_power.png").stat().st_size > 1000
+    assert (tmp_path / "traces.png").stat().st_size > 1000
+
+
+def test_study_controllers_in_parallel_give_the_sequential_results(tmp_path, capfd):
+    """The controllers' runs on 2 processes: the same run folders (every signal of
+    results.nc equal), the same indices and the same plots as one after the other;
+    each line a worker prints is whole and names its controller."""
+    import xarray as xr
+
+    from cdasys.systems.study import run_mhsg_study
+    model = ROOT / "models/cda.yaml"
+    ov = {"experiment.cycles": 1}
+    seq = run_mhsg_study(model, tmp_path / "seq", ov, methods=["none", "paper"], jobs=1,
+                         progress=False)
+    capfd.readouterr()
+    par = run_mhsg_study(model, tmp_path / "par", ov, methods=["none", "paper"], jobs=2,
+                         progress=True)
+    err = capfd.readouterr().err
+    assert par["controllers"] == seq["controllers"]
+    assert par["plots"] == seq["plots"] and len(par["plots"]) == 5
+    assert par["engine"] == seq["engine"]
+    for m in ("none", "paper"):
+        with xr.open_dataset(tmp_path / "seq" / m / "results.nc", engine="h5netcdf") as a, \
+                xr.open_dataset(tmp_path / "par" / m / "results.nc",
+                                engine="h5netcdf") as b:
+            assert list(a.data_vars) == list(b.data_vars)
+            for n in a.data_vars:
+                np.testing.assert_array_equal(a[n].values, b[n].values, err_msg=n)
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert any(ln.startswith("[paper] integration:") for ln in lines), err
+    assert any(ln.startswith("[none] cdasys: pipeline:") for ln in lines), err
+    assert all(ln.startswith(("[none] ", "[paper] ")) for ln in lines
+               if "integration:" in ln), err
