@@ -47,15 +47,21 @@ def incidence(flat: FlatSystem, unknowns: set[str]) -> list[list[str]]:
 
 
 def _match(inc: list[list[str]], unknowns: list[str]) -> dict[int, str]:
+    """A maximum matching of equations to unknowns (Hopcroft-Karp). The graph's nodes
+    are integers (equation i: i, the k-th unknown: n + k): networkx iterates sets of
+    nodes, and integers hash the same in every process, strings do not (hash
+    randomization), so the matching, the model and its compiled library's key are the
+    same from run to run."""
+    n = len(inc)
+    col = {v: n + k for k, v in enumerate(unknowns)}
     g = nx.Graph()
-    top = [("e", i) for i in range(len(inc))]
-    g.add_nodes_from(top)
-    g.add_nodes_from(("v", v) for v in unknowns)
+    g.add_nodes_from(range(n))
+    g.add_nodes_from(col.values())
     for i, vs in enumerate(inc):
         for v in vs:
-            g.add_edge(("e", i), ("v", v))
-    m = nx.bipartite.hopcroft_karp_matching(g, top_nodes=top)
-    return {n[1]: m[n][1] for n in top if n in m}
+            g.add_edge(i, col[v])
+    m = nx.bipartite.hopcroft_karp_matching(g, top_nodes=range(n))
+    return {i: unknowns[m[i] - n] for i in range(n) if i in m}
 
 
 # ----------------------------------------------------------------------- 5. index

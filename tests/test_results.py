@@ -439,3 +439,47 @@ def test_study_controllers_in_parallel_give_the_sequential_results(tmp_path, cap
     assert any(ln.startswith("[none] cdasys: pipeline:") for ln in lines), err
     assert all(ln.startswith(("[none] ", "[paper] ")) for ln in lines
                if "integration:" in ln), err
+
+
+KEY = """
+import sys
+import cdasys
+m = cdasys.load(sys.argv[1])
+print(m.simulator(compiled=False, progress=False).key)
+"""
+
+
+def test_the_model_and_its_library_key_are_the_same_in_every_process(tmp_path):
+    """The compile pipeline gives the same model whatever the process's string hash
+    seed (the matching of equations to unknowns used to iterate a set of strings):
+    the controllers' processes of a study, or two runs, share the cached C library
+    and give the same numbers. Seeds 1 and 3 gave two models of cda.yaml before."""
+    keys = set()
+    for seed in ("1", "3"):
+        p = subprocess.run([sys.executable, "-c", KEY, str(ROOT / "models/cda.yaml")],
+                           capture_output=True, text=True, cwd=ROOT,
+                           env={**os.environ, "PYTHONHASHSEED": seed})
+        assert p.returncode == 0, p.stderr
+        keys.add(p.stdout.split()[-1])
+    assert len(keys) == 1, keys
+
+
+def test_concurrent_first_compiles_share_the_cache(tmp_path):
+    """Two runs compiling the same model into an empty cache at once (the study's
+    processes on a first run): both complete, one library each kind, no partial
+    file (each is compiled in a temporary folder and renamed into place)."""
+    env = {**os.environ, "CDASYS_CACHE": str(tmp_path / "cache"), "MPLBACKEND": "Agg"}
+    procs = [subprocess.Popen([sys.executable, "-m", "cdasys", "-q", "run", str(TWO),
+                               "--compiled", "--out", str(tmp_path / f"r{k}")],
+                              cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for k in range(2)]
+    for p in procs:
+        out, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err
+    libs = sorted(f.name for f in (tmp_path / "cache").iterdir())
+    assert len([n for n in libs if n.endswith(".so") and not n.startswith("out-")]) == 1
+    assert len([n for n in libs if n.startswith("out-")]) == 1
+    assert all(n.endswith(".so") for n in libs), libs     # no temporary folder left
+    a, b = (open_result(tmp_path / f"r{k}") for k in range(2))
+    for n in a.names():
+        np.testing.assert_array_equal(a[n], b[n])
