@@ -409,7 +409,8 @@ def test_sweep_maps_and_calibration_traces_leave_the_backend_alone(tmp_path):
     assert (tmp_path / "traces.png").stat().st_size > 1000
 
 
-def test_study_controllers_in_parallel_give_the_sequential_results(tmp_path, capfd):
+def test_study_controllers_in_parallel_give_the_sequential_results(tmp_path, capfd,
+                                                                   caplog):
     """The controllers' runs on 2 processes: the same run folders (every signal of
     results.nc equal), the same indices and the same plots as one after the other;
     each line a worker prints is whole and names its controller."""
@@ -421,6 +422,7 @@ def test_study_controllers_in_parallel_give_the_sequential_results(tmp_path, cap
     seq = run_mhsg_study(model, tmp_path / "seq", ov, methods=["none", "paper"], jobs=1,
                          progress=False)
     capfd.readouterr()
+    caplog.set_level("INFO", logger="cdasys")     # the workers log at the study's level
     par = run_mhsg_study(model, tmp_path / "par", ov, methods=["none", "paper"], jobs=2,
                          progress=True)
     err = capfd.readouterr().err
@@ -483,3 +485,31 @@ def test_concurrent_first_compiles_share_the_cache(tmp_path):
     a, b = (open_result(tmp_path / f"r{k}") for k in range(2))
     for n in a.names():
         np.testing.assert_array_equal(a[n], b[n])
+
+
+def test_ctrl_c_stops_a_parallel_study_and_the_runs_keep_what_they_computed(tmp_path):
+    """Ctrl-C (SIGINT to the process group, as a terminal sends it) while the
+    controllers integrate on 2 processes: exit 130, each run being integrated writes its
+    folder with status interrupted, the run not started does not start."""
+    proc = subprocess.Popen([sys.executable, "-m", "cdasys", "run",
+                             str(ROOT / "models/cda.yaml"), "--jobs", "2",
+                             "--out", str(tmp_path / "s")], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, env={**os.environ, "MPLBACKEND": "Agg"})
+    assert proc.stderr is not None
+    seen = []
+    for line in proc.stderr:
+        seen.append(line)
+        if re.match(r"\[(paper|limit_aware)\] integration: +\d+% [1-9]", line):
+            break
+    assert seen and "integration" in seen[-1], seen
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "interrupted" in err
+    for m in ("paper", "limit_aware"):
+        s = json.loads((tmp_path / "s" / m / "summary.json").read_text())
+        assert s["status"] == "interrupted"
+        assert open_result(tmp_path / "s" / m).angle[-1] > 4 * np.pi   # a cycle kept
+    assert not (tmp_path / "s/none").exists()
+    assert not (tmp_path / "s/summary.json").exists()
