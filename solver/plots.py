@@ -112,8 +112,9 @@ def plain_log_formatter(**kw: Any) -> Any:
 
 def preload() -> None:
     """Import what drawing a figure needs (matplotlib's Figure and Agg canvas, the font
-    list, warm text caches): about 1.5 s, done ahead where nothing waits for it, e.g.
-    while a run integrates."""
+    list, warm text caches): about 1.5 s, done once in a process that forks plot
+    processes for several runs (each would import it again), or ahead of the time
+    that counts, before a run rather than after it."""
     import io
 
     import matplotlib.backends.backend_agg  # noqa: F401
@@ -123,24 +124,6 @@ def preload() -> None:
     ax.set(title="cycle", xlabel="crank angle [deg]")
     ax.legend()
     fig.savefig(io.BytesIO(), format="png")
-
-
-_PRELOAD: Any = None
-
-
-def preload_in_background() -> None:
-    """`preload` on a thread (the caller goes on); `draw_in_processes` waits for it
-    before forking (a fork during an import would leave the child stuck)."""
-    import threading
-    global _PRELOAD
-
-    def run() -> None:
-        try:
-            preload()
-        except Exception:  # noqa: BLE001 - only a head start
-            pass
-    _PRELOAD = threading.Thread(target=run, name="cdasys-preload", daemon=True)
-    _PRELOAD.start()
 
 
 def draw_in_processes(jobs: list[tuple[str, Any]], processes: int | None = None
@@ -153,8 +136,6 @@ def draw_in_processes(jobs: list[tuple[str, Any]], processes: int | None = None
     import multiprocessing as mp
     if not jobs or "fork" not in mp.get_all_start_methods():
         return None
-    if _PRELOAD is not None:
-        _PRELOAD.join()
     ctx = mp.get_context("fork")
     n = max(1, min(processes or _cores(), len(jobs)))
     nxt = ctx.Value("i", 0)

@@ -20,12 +20,11 @@ import io
 import logging
 import multiprocessing as mp
 import os
-import queue
 import signal
 import sys
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +48,7 @@ def run_controllers(path: str | Path, overrides: dict[str, Any] | None, ctrl: st
     Raises SimulationInterrupted on Ctrl-C, after the runs have written their folders."""
     n = min(int(jobs) if jobs else available_cores(), len(methods))
     if n <= 1:
+        _preload()      # matplotlib once, not in the plot processes of every run
         done: dict[str, ControllerRun] = {}
         for i, meth in enumerate(methods):
             log.info("study: controller %s (%d of %d)", meth, i + 1, len(methods))
@@ -66,12 +66,13 @@ def _in_processes(path: str | Path, overrides: dict[str, Any] | None, ctrl: str,
                   methods: list[str], out: Path, command: list[str] | None,
                   csv: str | None, mat: bool, settings: dict[str, Any], n: int,
                   arrived: Callable[[ControllerRun], None]) -> dict[str, ControllerRun]:
-    from cdasys.solver.plots import preload
     from cdasys.solver.simulate import SimulationInterrupted
 
     from .parallel import stop_pool
     ctx = mp.get_context("spawn")
-    q: Any = ctx.Queue()
+    # a SimpleQueue: a worker's put writes to the pipe itself, no feeder thread (a
+    # worker forks its plot processes, which wants no other thread alive)
+    q: Any = ctx.SimpleQueue()
     stop: Any = ctx.Event()
     order = [m for m in methods if m != "none"] + [m for m in methods if m == "none"]
     log.info("study: %d controllers (%s) on %d processes", len(methods),
@@ -84,12 +85,15 @@ def _in_processes(path: str | Path, overrides: dict[str, Any] | None, ctrl: str,
     sent: set[str] = set()
 
     def take(block: float) -> None:
-        try:
-            run = q.get(timeout=block) if block else q.get_nowait()
-        except queue.Empty:
-            return
-        sent.add(run.method)
-        arrived(run)
+        """Read what the workers sent; else wait up to `block` s for a run to end."""
+        if q.empty():
+            pending = [f for f in futs if not f.done()]
+            if pending and block:
+                wait(pending, timeout=block, return_when=FIRST_COMPLETED)
+        while not q.empty():
+            run = q.get()
+            sent.add(run.method)
+            arrived(run)
 
     def collect() -> None:
         for f, meth in futs.items():
@@ -102,17 +106,15 @@ def _in_processes(path: str | Path, overrides: dict[str, Any] | None, ctrl: str,
                          else ("interrupted" if run.interrupted else "failed"),
                          len(done), len(methods))
     try:
-        try:
-            preload()       # the parent draws the study's plots: matplotlib ready
-        except Exception:  # noqa: BLE001 - only a head start
-            pass
+        _preload()      # the parent draws the study's plots: matplotlib ready
         while len(done) < len(futs):
-            take(0.2)
+            take(0.05)
             collect()
         t0 = time.monotonic()          # what was sent and not read yet
         while {m for m, r in done.items() if r.error is None} - sent and \
                 time.monotonic() - t0 < 5.0:
-            take(0.2)
+            take(0)
+            time.sleep(0.02)
     except KeyboardInterrupt:
         stop.set()
         for f in futs:
@@ -142,6 +144,14 @@ def _in_processes(path: str | Path, overrides: dict[str, Any] | None, ctrl: str,
     # tear down (0.3-0.5 s of CPU each, when the study's last plots want it)
     stop_pool(pool)
     return done
+
+
+def _preload() -> None:
+    from cdasys.solver.plots import preload
+    try:
+        preload()
+    except Exception:  # noqa: BLE001 - only a head start
+        pass
 
 
 def _interrupt(pool: ProcessPoolExecutor) -> None:
@@ -192,8 +202,7 @@ def _init_worker(q: Any, stop: Any, level: int) -> None:
     h.setFormatter(logging.Formatter("cdasys: %(message)s"))
     logger.addHandler(h)
     logger.propagate = False
-    from cdasys.solver.plots import preload_in_background
-    preload_in_background()    # matplotlib imported while the model runs, not after
+    _preload()      # before the run, not after it, nor beside it (its timings stay true)
 
 
 def _task(path: str, overrides: dict[str, Any] | None, ctrl: str, meth: str, out: Path,
