@@ -132,9 +132,15 @@ def draw_in_processes(jobs: list[tuple[str, Any]], processes: int | None = None
     forked child processes (one a core) that take the next job as they finish one; a
     handle for `finish_drawing`, or None where fork is not available (the caller draws
     them itself). Each child sends its results through a pipe of its own: a child that
-    dies loses only the job it was drawing (drawn again by `finish_drawing`)."""
+    dies loses only the job it was drawing (drawn again by `finish_drawing`).
+
+    Not in a daemonic process (a Dask worker, a multiprocessing pool's: they may not
+    have children) nor in one with other threads (a notebook's kernel; a fork copies
+    only the calling thread, locks held by the others stay locked in the child)."""
     import multiprocessing as mp
-    if not jobs or "fork" not in mp.get_all_start_methods():
+    import threading
+    if not jobs or "fork" not in mp.get_all_start_methods() or \
+            mp.current_process().daemon or threading.active_count() > 1:
         return None
     ctx = mp.get_context("fork")
     n = max(1, min(processes or _cores(), len(jobs)))

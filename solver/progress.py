@@ -115,6 +115,9 @@ class Progress:
         tty = getattr(self.stream, "isatty", lambda: False)()
         if tty or _in_notebook():
             from tqdm.auto import tqdm
+            # no monitor thread: the plots are drawn in forked processes after the run,
+            # which wants this process single-threaded (solver/plots.py)
+            tqdm.monitor_interval = 0
             self.bar = tqdm(total=round(self.cap, 6), desc=label, unit=self.unit,
                             file=self.stream, dynamic_ncols=True, mininterval=0.3,
                             delay=1.0,

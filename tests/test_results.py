@@ -337,34 +337,55 @@ def test_store_is_the_netcdf4_file_that_xarray_writes(tmp_path, monkeypatch):
         assert "_NCProperties" in f.attrs
 
 
-def _write_png(path: Path) -> list[str]:
-    from cdasys.solver.plots import new_figure, save
+PLOT_JOBS = """
+import os, sys, threading
+from pathlib import Path
+import numpy as np
+from cdasys.solver.plots import draw_in_processes, finish_drawing, new_figure, save
+out = Path(sys.argv[1])
+parent = os.getpid()
+
+def png(name):
     fig, ax = new_figure()
     ax.plot(np.arange(10), label="x")
     ax.legend()
-    save(fig, path)
-    return [path.name]
+    save(fig, out / name)
+    return [name]
+
+def boom():
+    raise ValueError("no such signal")
+
+def dies():
+    if os.getpid() != parent:
+        os._exit(3)        # the process drawing it dies
+    return png("dies.png")
+
+jobs = [("a.png", lambda: png("a.png")), ("bad.png", boom), ("dies.png", dies),
+        ("b.png", lambda: png("b.png"))]
+h = draw_in_processes(jobs, 2)
+assert h is not None
+print(finish_drawing(h))
+stop = threading.Event()               # another thread alive: no fork
+th = threading.Thread(target=stop.wait)
+th.start()
+print(draw_in_processes(jobs, 2))
+stop.set()
+th.join()
+"""
 
 
 def test_plots_drawn_in_processes_keep_order_errors_and_survive_a_dead_process(tmp_path):
-    from cdasys.solver.plots import draw_in_processes, finish_drawing
-
-    def boom() -> list[str]:
-        raise ValueError("no such signal")
-    jobs = [("a.png", lambda: _write_png(tmp_path / "a.png")),
-            ("bad.png", boom),
-            ("dies.png", lambda: os._exit(3) if os.getpid() != parent else
-             _write_png(tmp_path / "dies.png")),
-            ("b.png", lambda: _write_png(tmp_path / "b.png"))]
-    parent = os.getpid()
-    h = draw_in_processes(jobs, 2)
-    assert h is not None
-    files, errors = finish_drawing(h)
-    # a.png and b.png by the children; dies.png again here after its process died
-    # (b.png too when the same process had it next)
-    assert files == ["a.png", "dies.png", "b.png"]
-    assert errors == ["bad.png: ValueError: no such signal"]
-    assert all((tmp_path / f).stat().st_size > 1000 for f in files)
+    """Plot jobs in forked processes: the files in the order of the jobs, a failing
+    figure reported, a figure whose process died drawn again by the parent; no fork
+    with another thread alive (a notebook's kernel)."""
+    p = subprocess.run([sys.executable, "-c", PLOT_JOBS, str(tmp_path)],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode == 0, p.stderr
+    first, second = p.stdout.strip().splitlines()
+    assert first == ("(['a.png', 'dies.png', 'b.png'], "
+                     "['bad.png: ValueError: no such signal'])")
+    assert second == "None"
+    assert all((tmp_path / f).stat().st_size > 1000 for f in ("a.png", "b.png", "dies.png"))
     assert not list(tmp_path.glob(".*.tmp"))
 
 
@@ -497,12 +518,15 @@ def test_ctrl_c_stops_a_parallel_study_and_the_runs_keep_what_they_computed(tmp_
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True, env={**os.environ, "MPLBACKEND": "Agg"})
     assert proc.stderr is not None
-    seen = []
-    for line in proc.stderr:
+    seen, going = [], set()
+    for line in proc.stderr:        # both controllers past their first cycle
         seen.append(line)
-        if re.match(r"\[(paper|limit_aware)\] integration: +\d+% [1-9]", line):
+        m = re.match(r"\[(paper|limit_aware)\] integration: +\d+% ([0-9.]+)/", line)
+        if m and float(m.group(2)) >= 1.5:
+            going.add(m.group(1))
+        if len(going) == 2:
             break
-    assert seen and "integration" in seen[-1], seen
+    assert len(going) == 2, seen
     os.killpg(proc.pid, signal.SIGINT)
     out, err = proc.communicate(timeout=300)
     assert proc.returncode == 130, err
