@@ -114,8 +114,11 @@ def preload() -> None:
     """Import what drawing a figure needs (matplotlib's Figure and Agg canvas, the font
     list, warm text caches): about 1.5 s, done once in a process that forks plot
     processes for several runs (each would import it again), or ahead of the time
-    that counts, before a run rather than after it."""
+    that counts, before a run rather than after it. Once a process."""
     import io
+    global _PRELOADED
+    if _PRELOADED:
+        return
 
     import matplotlib.backends.backend_agg  # noqa: F401
     import matplotlib.figure  # noqa: F401
@@ -124,6 +127,10 @@ def preload() -> None:
     ax.set(title="cycle", xlabel="crank angle [deg]")
     ax.legend()
     fig.savefig(io.BytesIO(), format="png")
+    _PRELOADED = True
+
+
+_PRELOADED = False
 
 
 def draw_in_processes(jobs: list[tuple[str, Any]], processes: int | None = None

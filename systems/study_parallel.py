@@ -48,12 +48,14 @@ def run_controllers(path: str | Path, overrides: dict[str, Any] | None, ctrl: st
     Raises SimulationInterrupted on Ctrl-C, after the runs have written their folders."""
     n = min(int(jobs) if jobs else available_cores(), len(methods))
     if n <= 1:
-        _preload()      # matplotlib once, not in the plot processes of every run
+        def send(run: ControllerRun) -> None:
+            arrived(run)
+            _preload()      # matplotlib once, not in the plot processes of every run
         done: dict[str, ControllerRun] = {}
         for i, meth in enumerate(methods):
             log.info("study: controller %s (%d of %d)", meth, i + 1, len(methods))
             run = controller_run(path, overrides, ctrl, meth, out, command, csv, mat,
-                                 send=arrived, settings=settings)
+                                 send=send, settings=settings)
             done[meth] = run
             if run.error is not None:
                 break
@@ -77,8 +79,11 @@ def _in_processes(path: str | Path, overrides: dict[str, Any] | None, ctrl: str,
     order = [m for m in methods if m != "none"] + [m for m in methods if m == "none"]
     log.info("study: %d controllers (%s) on %d processes", len(methods),
              ", ".join(methods), n)
+    # matplotlib: a worker with one run imports it first, one with several before the
+    # writing of its first (it was imported in the study's end anyway)
     pool = ProcessPoolExecutor(n, mp_context=ctx, initializer=_init_worker,
-                               initargs=(q, stop, log.getEffectiveLevel()))
+                               initargs=(q, stop, log.getEffectiveLevel(),
+                                         n >= len(methods)))
     futs = {pool.submit(_task, str(path), overrides, ctrl, meth, out, command, csv, mat,
                         settings): meth for meth in order}
     done: dict[str, ControllerRun] = {}
@@ -106,7 +111,6 @@ def _in_processes(path: str | Path, overrides: dict[str, Any] | None, ctrl: str,
                          else ("interrupted" if run.interrupted else "failed"),
                          len(done), len(methods))
     try:
-        _preload()      # the parent draws the study's plots: matplotlib ready
         while len(done) < len(futs):
             take(0.05)
             collect()
@@ -191,7 +195,7 @@ class _Prefixed(io.TextIOBase):
         return False
 
 
-def _init_worker(q: Any, stop: Any, level: int) -> None:
+def _init_worker(q: Any, stop: Any, level: int, preload_now: bool) -> None:
     global _QUEUE, _STOP
     _QUEUE, _STOP = q, stop
     signal.signal(signal.SIGINT, signal.SIG_IGN)    # the simulator handles its own
@@ -202,7 +206,8 @@ def _init_worker(q: Any, stop: Any, level: int) -> None:
     h.setFormatter(logging.Formatter("cdasys: %(message)s"))
     logger.addHandler(h)
     logger.propagate = False
-    _preload()      # before the run, not after it, nor beside it (its timings stay true)
+    if preload_now:    # before the run, not beside it (its timings stay true)
+        _preload()
 
 
 def _task(path: str, overrides: dict[str, Any] | None, ctrl: str, meth: str, out: Path,
@@ -213,5 +218,10 @@ def _task(path: str, overrides: dict[str, Any] | None, ctrl: str, meth: str, out
         return ControllerRun(meth, str(out / meth), error="not started (the study was "
                              "stopped)", interrupted=True)
     _PREFIX = f"[{meth}] "
+
+    def send(run: ControllerRun) -> None:
+        _QUEUE.put(run)
+        _preload()      # once a worker, before its plot processes are forked
+
     return controller_run(path, overrides, ctrl, meth, out, command, csv, mat,
-                          send=_QUEUE.put, settings=settings)
+                          send=send, settings=settings)
