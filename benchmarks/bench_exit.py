@@ -6,7 +6,9 @@ Runs `cdasys run models/cda.yaml` in a child process. A `sitecustomize` hook (in
 temporary folder on PYTHONPATH, so it is active in the study's worker processes too)
 records the wall-clock time when each `Simulator.run` returns; the child's output lines
 are stamped as they arrive. Printed: the end of each integration, the process's exit,
-the time from the end of the last integration to exit, and the total wall time.
+the time from the end of the last integration to exit, the total wall time, the CPU
+time of the job's processes, and the machine's load average (other work on the machine
+shows in the wall times, not in the CPU time).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -55,6 +58,8 @@ def main() -> int:
                PYTHONPATH=os.pathsep.join([str(tmp), os.environ.get("PYTHONPATH", "")]))
     cmd = [sys.executable, "-m", "cdasys.cli", "run", a.model, "--out", str(out),
            *(["--jobs", str(a.jobs)] if a.jobs is not None else []), *a.extra]
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    load0 = os.getloadavg()[0]
     t0 = time.time()
     p = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True, bufsize=1)
@@ -68,6 +73,7 @@ def main() -> int:
         t.start()
     rc = p.wait()
     t_exit = time.time()
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     for t in th:
         t.join()
     ends = sorted(float(x.split()[1]) for x in log.read_text().split("\n") if x.strip()) \
@@ -75,6 +81,10 @@ def main() -> int:
     res = {"command": " ".join(cmd[2:]), "returncode": rc, "wall": t_exit - t0,
            "integration_ends": [e - t0 for e in ends],
            "end_of_integration_to_exit": (t_exit - ends[-1]) if ends else None,
+           # CPU time of the job's processes (those waited for: the workers, the plot
+           # processes), and the load average of the machine at the start and the end
+           "cpu": (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime),
+           "load_average": [load0, os.getloadavg()[0]],
            "out": str(out)}
     print(json.dumps(res, indent=2))
     if a.json:
