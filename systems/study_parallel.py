@@ -79,8 +79,9 @@ def _in_processes(path: str | Path, overrides: dict[str, Any] | None, ctrl: str,
     order = [m for m in methods if m != "none"] + [m for m in methods if m == "none"]
     log.info("study: %d controllers (%s) on %d processes", len(methods),
              ", ".join(methods), n)
-    # matplotlib: a worker with one run imports it first, one with several before the
-    # writing of its first (it was imported in the study's end anyway)
+    # matplotlib (for the plot processes a worker forks): imported at the worker's start
+    # when it has one run; else before the writing of its first run, so that its last
+    # run's end does not wait for it
     pool = ProcessPoolExecutor(n, mp_context=ctx, initializer=_init_worker,
                                initargs=(q, stop, log.getEffectiveLevel(),
                                          n >= len(methods)))
