@@ -187,31 +187,163 @@ def _result(get: Any, var_attrs: dict[str, dict[str, Any]], attrs: dict[str, Any
 
 def write_store(res: Result, path: str | Path) -> Path:
     """Write the store to `path`, through a temporary name in the same folder renamed
-    at the end: an interrupted write leaves no truncated file. (Written with h5netcdf
-    directly: the same file as xarray's to_netcdf, without its per-variable overhead.)"""
-    import h5netcdf
+    at the end: an interrupted write leaves no truncated file.
+
+    Written with h5py in the netCDF4 layout that h5netcdf (and the netCDF C library)
+    write: dimension scales with `_Netcdf4Dimid`, `_Netcdf4Coordinates`,
+    `_NCProperties`, creation order tracked; each variable gzip (deflate) compressed
+    with the byte shuffle filter, so that every netCDF4/HDF5 reader decodes it. The
+    chunks are shuffled and deflated here, on threads (`isal`, the ISA-L deflate, when
+    installed: about 8x faster than zlib at a 1.5 % larger file; else zlib), and written
+    as they are with `write_direct_chunk`; tests/test_results.py checks the file
+    against the one xarray writes through h5netcdf."""
+    import h5py
     path = Path(path)
     sizes, coords, dims, attrs = _layout(res)
-    comp = {"compression": "gzip", "compression_opts": ENCODING["complevel"],
-            "shuffle": True}
-    coord_names = " ".join(c for c, (d, _, _) in coords.items() if d == dims and
-                           c not in dims)
-    with atomic_path(path) as tmp, h5netcdf.File(tmp, "w") as f:
-        f.dimensions = dict(sizes)
+    dim_ids = {d: i for i, d in enumerate(sizes)}
+    aux = " ".join(c for c, (d, _, _) in coords.items() if d == dims and c not in dims)
+    # (name, values, dimensions, attributes, compressed): coordinates first
+    items: list[tuple[str, np.ndarray, tuple[str, ...], dict[str, str], bool]] = [
+        (c, np.asarray(v), tuple(d), a, len(d) > 1) for c, (d, v, a) in coords.items()]
+    for n in res.names():
+        a = _attrs(res, n)
+        if aux:
+            a["coordinates"] = aux
+        items.append((n, _values(res, n, sizes), dims, a, True))
+    with atomic_path(path) as tmp, h5py.File(tmp, "w", track_order=True) as f:
         f.attrs.update(attrs)
-        for c, (d, v, a) in coords.items():
-            var = f.create_variable(c, d, data=v, **(comp if len(d) > 1 else {}))
-            var.attrs.update(a)
-        for n in res.names():
-            v = _values(res, n, sizes)
-            # one chunk per variable (< 1 MB for 80 cycles): better compression, less
-            # bookkeeping than many small chunks
-            chunks = v.shape if v.nbytes <= 8 << 20 else True
-            var = f.create_variable(n, dims, data=v, chunks=chunks, **comp)
-            var.attrs.update(_attrs(res, n))
-            if coord_names:
-                var.attrs["coordinates"] = coord_names
+        for name, v, d, _a, _ in items:       # the dimension scales
+            if d == (name,):
+                ds = f.create_dataset(name, data=v, track_order=True)
+                ds.attrs["_Netcdf4Dimid"] = np.array(dim_ids[name], dtype=np.int32)
+                ds.make_scale(name)
+        low = _LowLevel(f)
+        scales = {d: f[d].id for d in sizes}
+        for (name, v, d, a, _), chunks in zip(items, _encoded(items)):
+            if d == (name,):
+                dsid = scales[name]
+            else:
+                dsid = low.dataset(name, v, chunks)
+                for k, dim in enumerate(d):
+                    h5py.h5ds.attach_scale(dsid, scales[dim], k)
+            low.attr(dsid, "_Netcdf4Coordinates",
+                     np.array([dim_ids[x] for x in d], dtype=np.int32))
+            for k, text in a.items():
+                low.attr(dsid, k, text)
+        from cdasys import __version__
+        props = (f"version=2,cdasys={__version__},hdf5={h5py.version.hdf5_version},"
+                 f"h5py={h5py.__version__}")
+        f.attrs["_NCProperties"] = np.array(
+            props, dtype=h5py.string_dtype(encoding="ascii", length=len(props)))
     return path
+
+
+CHUNK_BYTES = 4 << 20     # at most 4 MiB a chunk (a run of 80 cycles: one chunk a signal)
+
+
+def _chunk_shape(shape: tuple[int, ...]) -> tuple[int, ...]:
+    """Whole rows (cycles) per chunk, as many as fit in CHUNK_BYTES."""
+    row = int(np.prod(shape[1:], dtype=np.int64)) * 8 if len(shape) > 1 else 8
+    rows = max(1, min(shape[0], CHUNK_BYTES // max(row, 1)))
+    return (rows, *shape[1:])
+
+
+def _deflate() -> Any:
+    try:
+        from isal import isal_zlib
+        return lambda b: isal_zlib.compress(b, 2)
+    except ImportError:
+        import zlib
+        return lambda b: zlib.compress(b, ENCODING["complevel"])
+
+
+def _encode(v: np.ndarray, deflate: Any) -> list[tuple[tuple[int, ...], bytes]]:
+    """The chunks of `v` as HDF5's shuffle and deflate filters write them: (offset,
+    bytes); the last chunk padded to the full chunk shape."""
+    cs = _chunk_shape(v.shape)
+    out = []
+    for r0 in range(0, v.shape[0], cs[0]):
+        part = v[r0:r0 + cs[0]]
+        if part.shape[0] < cs[0]:
+            pad = np.zeros(cs, dtype=v.dtype)
+            pad[:part.shape[0]] = part
+            part = pad
+        b = np.ascontiguousarray(part).view(np.uint8).reshape(-1, v.dtype.itemsize)
+        out.append(((r0,) + (0,) * (v.ndim - 1), deflate(b.T.tobytes())))
+    return out
+
+
+def _encoded(items: list[Any]) -> Any:
+    """The encoded chunks of each item (None for the uncompressed ones), in order,
+    computed on threads (zlib and ISA-L release the GIL while they deflate)."""
+    from concurrent.futures import ThreadPoolExecutor
+    deflate = _deflate()
+    n = min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+            else (os.cpu_count() or 1), 4)
+    with ThreadPoolExecutor(max(n, 1)) as pool:
+        futs = [pool.submit(_encode, np.asarray(v, dtype=float), deflate) if packed
+                and np.asarray(v).size else None for _, v, _, _, packed in items]
+        for fu in futs:
+            yield None if fu is None else fu.result()
+
+
+class _LowLevel:
+    """Datasets and attributes through h5py's low-level API (what h5py's high-level
+    create_dataset and attrs do, without their per-call overhead: a third of the store's
+    time for 200 signals). The same file: variable-length UTF-8 string attributes,
+    attribute creation order tracked, gzip + shuffle, fill value 0."""
+
+    def __init__(self, f: Any):
+        import h5py
+        self.h5 = h5py
+        self.f = f
+        self.lcpl = h5py.h5p.create(h5py.h5p.LINK_CREATE)
+        self.lcpl.set_char_encoding(h5py.h5t.CSET_UTF8)
+        self.str_type = h5py.h5t.py_create(h5py.string_dtype("utf-8"), logical=True)
+        self.str_dtype = h5py.string_dtype("utf-8")
+        self.scalar = h5py.h5s.create(h5py.h5s.SCALAR)
+        self.dcpl: dict[tuple[tuple[int, ...], bool], Any] = {}
+
+    def _dcpl(self, shape: tuple[int, ...], packed: bool) -> Any:
+        h5p = self.h5.h5p
+        key = (shape, packed)
+        if key not in self.dcpl:
+            p = h5p.create(h5p.DATASET_CREATE)
+            p.set_attr_creation_order(h5p.CRT_ORDER_TRACKED | h5p.CRT_ORDER_INDEXED)
+            if packed:
+                p.set_chunk(_chunk_shape(shape))
+                p.set_shuffle()
+                p.set_deflate(ENCODING["complevel"])
+                p.set_fill_value(np.array(0.0))
+            self.dcpl[key] = p
+        return self.dcpl[key]
+
+    def dataset(self, name: str, v: np.ndarray, chunks: Any) -> Any:
+        h5 = self.h5
+        v = np.asarray(v)
+        space = h5.h5s.create_simple(v.shape, v.shape)
+        tid = h5.h5t.py_create(v.dtype.newbyteorder("<") if v.dtype.kind == "f" else
+                               v.dtype)
+        dsid = h5.h5d.create(self.f.id, name.encode("utf-8"), tid, space,
+                             dcpl=self._dcpl(v.shape, chunks is not None), lcpl=self.lcpl)
+        if chunks is None:
+            if v.size:
+                dsid.write(h5.h5s.ALL, h5.h5s.ALL, np.ascontiguousarray(v))
+        else:
+            for off, data in chunks:
+                dsid.write_direct_chunk(off, data)
+        return dsid
+
+    def attr(self, dsid: Any, name: str, value: Any) -> None:
+        h5 = self.h5
+        if isinstance(value, str):
+            aid = h5.h5a.create(dsid, name.encode("utf-8"), self.str_type, self.scalar)
+            aid.write(np.array(value, dtype=self.str_dtype))
+        else:
+            value = np.asarray(value)
+            aid = h5.h5a.create(dsid, name.encode("utf-8"), h5.h5t.py_create(value.dtype),
+                                h5.h5s.create_simple(value.shape))
+            aid.write(np.ascontiguousarray(value))
 
 
 def open_result(path: str | Path) -> Result:

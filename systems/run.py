@@ -136,12 +136,14 @@ def write_run(model: Model, res: Result, out: Path, csv: str | None = None,
     t0 = time.perf_counter()
     files: list[str] = []
     doing = "results.nc"
+    plotting = None
     try:
         log.info("writing %s/ (%d signals x %d samples)", out, len(res.names()),
                  len(res.time))
-        plotting = _start_plots(model, res, out)   # in a child process when it can
+        plotting = _start_plots(model, res, out)   # in child processes when it can
         res.write_store(out / "results.nc")
         files.append("results.nc")
+        t_store = time.perf_counter() - t0
         if csv is not None:
             doing = "timeseries.csv"
             res.write_csv(out / doing, csv_names(res, csv))
@@ -151,19 +153,27 @@ def write_run(model: Model, res: Result, out: Path, csv: str | None = None,
             res.write_mat(out / doing)
             files.append(doing)
         doing = "the plots"
+        t1 = time.perf_counter()
         files += _finish_plots(plotting, model, res, out)
+        t_plots = time.perf_counter() - t1
         if res.summary.get("cylinders"):
             from .report import write_cylinder_table
             write_cylinder_table(res.summary["cylinders"], out / "cylinders.csv")
             files.append("cylinders.csv")
     except KeyboardInterrupt:
+        from cdasys.solver.plots import abort_drawing
+        abort_drawing(plotting, out)
         res.summary["status"] = "interrupted"
         res.summary["reason"] = f"interrupted while writing {doing}; the files listed " \
                                 "are complete"
         _finish_summary(model, res, out, files)
         raise
-    res.summary.setdefault("timings", {})["writing"] = quantity(time.perf_counter() - t0,
-                                                                "s")
+    wr = quantity(time.perf_counter() - t0, "s")
+    # the store's writing, and the wait for the plots (drawn meanwhile) after it
+    wr["of_which"] = {"results.nc": round(t_store, 4), "waiting_for_plots": round(t_plots, 4)}
+    res.summary.setdefault("timings", {})["writing"] = wr
+    log.debug("wrote %s/ in %.2f s (results.nc %.2f s, then %.2f s waiting for the "
+              "plots)", out, wr["value"], t_store, t_plots)
     _finish_summary(model, res, out, files)
     return out
 
@@ -178,54 +188,49 @@ def _finish_summary(model: Model, res: Result, out: Path, files: list[str]) -> N
 
 
 def _start_plots(model: Model, res: Result, out: Path) -> Any:
-    """Draw the plots in a forked child process while this one writes the results
-    (the two take about as long); None where fork is not available."""
-    import multiprocessing as mp
-    if "fork" not in mp.get_all_start_methods():
-        return None
-    ctx = mp.get_context("fork")
-    q = ctx.SimpleQueue()
-
-    def child() -> None:
-        try:
-            files = _plots(model, res, out)
-            q.put((files, res.summary.get("plot errors", [])))
-        except BaseException as exc:  # noqa: BLE001 - reported by the parent
-            q.put(([], [f"plots: {type(exc).__name__}: {exc}"]))
-    proc = ctx.Process(target=child, daemon=True)
-    proc.start()
-    return proc, q
+    """Start drawing the plots in forked child processes (one a core, each taking the
+    next figure when done) while this one writes the results; None where fork is not
+    available."""
+    from cdasys.solver.plots import draw_in_processes
+    return draw_in_processes(plot_jobs(model, res, out))
 
 
 def _finish_plots(plotting: Any, model: Model, res: Result, out: Path) -> list[str]:
     if plotting is None:
         return _plots(model, res, out)
-    proc, q = plotting
-    proc.join()
-    if q.empty():          # the child died: draw them here
-        return _plots(model, res, out)
-    files, errors = q.get()
+    from cdasys.solver.plots import finish_drawing
+    files, errors = finish_drawing(plotting)
     if errors:
-        res.summary["plot errors"] = errors
+        res.summary.setdefault("plot errors", []).extend(errors)
     return files
 
 
-def _plots(model: Model, res: Result, out: Path) -> list[str]:
+def plot_jobs(model: Model, res: Result, out: Path) -> list[tuple[str, Any]]:
+    """The run's plots as jobs (name, fn() -> files written): the netlist's plots: (or
+    one per unit of signal), then the engine plots."""
     specs = list(model.doc.get("plots") or []) or default_plots(res)
-    files = []
+    jobs: list[tuple[str, Any]] = []
     for i, spec in enumerate(specs):
         if not isinstance(spec, dict):
             continue
         fname = spec.get("file") or f"plot_{i + 1}.png"
-        try:
-            files.append(plot_signals(res, dict(spec), out / fname).name)
-        except Exception as exc:  # a plot must never lose the results
-            res.summary.setdefault("plot errors", []).append(f"{fname}: {exc}")
-    from .report import engine_plots
+        jobs.append((fname, lambda spec=spec, fname=fname:
+                     [plot_signals(res, dict(spec), out / fname).name]))
+    from .report import engine_plot_jobs
     try:
-        files += engine_plots(model, res, out)
+        jobs += engine_plot_jobs(model, res, out)
     except Exception as exc:  # a plot must never lose the results
         res.summary.setdefault("plot errors", []).append(f"engine plots: {exc}")
+    return jobs
+
+
+def _plots(model: Model, res: Result, out: Path) -> list[str]:
+    files = []
+    for name, fn in plot_jobs(model, res, out):
+        try:
+            files += fn()
+        except Exception as exc:  # a plot must never lose the results
+            res.summary.setdefault("plot errors", []).append(f"{name}: {exc}")
     return files
 
 

@@ -102,16 +102,17 @@ def periodic_indices(traces: np.ndarray, period: int, n_cyl: int) -> dict[str, f
             "peak_to_peak": float(peak_to_peak(last.ravel())), "cycles": int(k)}
 
 
-def study_transitions(model: Any, results: dict[str, Result], ratio: float
+def study_transitions(model: Any, traces: dict[str, np.ndarray | None]
                       ) -> dict[str, Any] | None:
-    """The transition (or skip-fire) indices of each method's run, or None when the
-    engine's pattern does not change."""
+    """The transition (or skip-fire) indices of each method's run (its `cycle_traces`),
+    or None when the engine's pattern does not change."""
     eng = getattr(model, "engine", None)
     if eng is None or not (eng.switch_cycles or eng.skip_fire):
         return None
     out: dict[str, Any] = {}
-    for meth, res in results.items():
-        tr = cycle_traces(res, ratio)
+    for meth, tr in traces.items():
+        if tr is None:
+            continue
         if eng.switch_cycles:
             out[meth] = {"switches": switch_indices(tr, eng.switch_cycles, eng.cylinders)}
         else:

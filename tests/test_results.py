@@ -218,18 +218,18 @@ def test_piped_run_shows_phases_and_progress_and_ctrl_c_is_an_interrupt(netlist,
 
 
 def test_interrupt_while_writing_leaves_no_truncated_file(tmp_path, monkeypatch):
-    import h5netcdf
+    import h5py
 
     from cdasys import cli
-    real = h5netcdf.File.create_variable
+    real = h5py.h5d.create
     calls = {"n": 0}
 
-    def flaky(self, *a, **k):
+    def flaky(*a, **k):
         calls["n"] += 1
-        if calls["n"] > 5:
+        if calls["n"] > 2:
             raise KeyboardInterrupt
-        return real(self, *a, **k)
-    monkeypatch.setattr(h5netcdf.File, "create_variable", flaky)
+        return real(*a, **k)
+    monkeypatch.setattr(h5py.h5d, "create", flaky)
     out = tmp_path / "r"
     assert cli.main(["-q", "run", str(TWO), "--out", str(out), "--no-progress"]) == 130
     assert not (out / "results.nc").exists()
@@ -284,3 +284,256 @@ def test_bench_library_components_and_graph_folder(cli, netlist, tmp_path):
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "runs/two_inertias_graph.png").exists()
     assert not list(tmp_path.glob("*.png"))
+
+
+# -- the writer of results.nc, the plots, the study's controllers in parallel -----------
+
+def _engine_result(cycles: float = 2.5, names: int = 4):
+    """A Result on the 0.5 deg crank-angle grid, ending inside a cycle (padded)."""
+    from cdasys.solver.results import Result
+    rng = np.random.default_rng(1)
+    n = int(round(cycles * 1440)) + 1
+    angle = np.arange(n) * np.radians(0.5)
+    sig = {f"s{i}.x": rng.normal(size=n) * 10 ** i for i in range(names)}
+    sig["k.c"] = np.full(n, 3.0)
+    units = {k: "N*m" for k in sig} | {"k.c": "1"}
+    return Result(time=angle / 100.0, signals=sig, units=units, angle=angle,
+                  descriptions={k: f"signal {k}" for k in sig},
+                  summary={"status": "completed", "model": "m.yaml"})
+
+
+def test_store_is_the_netcdf4_file_that_xarray_writes(tmp_path, monkeypatch):
+    """results.nc is written with h5py directly (chunks deflated on threads): the same
+    Dataset as xarray writes through h5netcdf, for the engine layout (a padded last
+    cycle, several chunks a signal) and the time layout."""
+    import h5py
+    import xarray as xr
+
+    from cdasys.solver import store
+    from cdasys.solver.results import Result
+    monkeypatch.setattr(store, "CHUNK_BYTES", 2 * 1441 * 8)     # 2 cycles a chunk
+    eng = _engine_result()
+    t = np.linspace(0, 1, 1001)
+    timed = Result(time=t, signals={"a.w": np.sin(t), "b.p": np.cos(t) * 1e5},
+                   units={"a.w": "rad/s", "b.p": "Pa"}, summary={"status": "completed"})
+    for name, res in (("engine", eng), ("time", timed)):
+        ours, theirs = tmp_path / f"{name}.nc", tmp_path / f"{name}-xr.nc"
+        store.write_store(res, ours)
+        ds = res.to_xarray()
+        ds.to_netcdf(theirs, engine="h5netcdf", encoding={
+            v: {"_FillValue": None} for v in [*ds.data_vars, *ds.coords]})
+        with xr.open_dataset(ours, engine="h5netcdf") as a, \
+                xr.open_dataset(theirs, engine="h5netcdf") as b:
+            xr.testing.assert_identical(a, b)
+        back = open_result(ours)
+        for n in res.names():
+            np.testing.assert_array_equal(back[n], res[n])
+        np.testing.assert_array_equal(back.time, res.time)
+    with h5py.File(tmp_path / "engine.nc") as f:
+        v = f["s1.x"]
+        assert v.chunks == (2, 1441) and v.compression == "gzip" and v.shuffle
+        assert v.shape == (3, 1441) and np.isnan(v[2, -1])      # the padding
+        assert f["cycle"].attrs["_Netcdf4Dimid"] == 0
+        assert "_NCProperties" in f.attrs
+
+
+PLOT_JOBS = """
+import os, sys, threading
+from pathlib import Path
+import numpy as np
+from cdasys.solver.plots import draw_in_processes, finish_drawing, new_figure, save
+out = Path(sys.argv[1])
+parent = os.getpid()
+
+def png(name):
+    fig, ax = new_figure()
+    ax.plot(np.arange(10), label="x")
+    ax.legend()
+    save(fig, out / name)
+    return [name]
+
+def boom():
+    raise ValueError("no such signal")
+
+def dies():
+    if os.getpid() != parent:
+        os._exit(3)        # the process drawing it dies
+    return png("dies.png")
+
+jobs = [("a.png", lambda: png("a.png")), ("bad.png", boom), ("dies.png", dies),
+        ("b.png", lambda: png("b.png"))]
+h = draw_in_processes(jobs, 2)
+assert h is not None
+print(finish_drawing(h))
+stop = threading.Event()               # another thread alive: no fork
+th = threading.Thread(target=stop.wait)
+th.start()
+print(draw_in_processes(jobs, 2))
+stop.set()
+th.join()
+"""
+
+
+def test_plots_drawn_in_processes_keep_order_errors_and_survive_a_dead_process(tmp_path):
+    """Plot jobs in forked processes: the files in the order of the jobs, a failing
+    figure reported, a figure whose process died drawn again by the parent; no fork
+    with another thread alive (a notebook's kernel)."""
+    p = subprocess.run([sys.executable, "-c", PLOT_JOBS, str(tmp_path)],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode == 0, p.stderr
+    first, second = p.stdout.strip().splitlines()
+    assert first == ("(['a.png', 'dies.png', 'b.png'], "
+                     "['bad.png: ValueError: no such signal'])")
+    assert second == "None"
+    assert all((tmp_path / f).stat().st_size > 1000 for f in ("a.png", "b.png", "dies.png"))
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+SWEEP_PLOTS = """
+import json, sys
+import matplotlib
+matplotlib.use("svg")
+from pathlib import Path
+import numpy as np
+from types import SimpleNamespace
+from cdasys.systems.sweep import Sweep, point_key, write_maps
+from cdasys.systems.calibrate import plot_traces
+out = Path(sys.argv[1])
+sw = Sweep(Path("s.yaml"), Path("m.yaml"), [("speed", "rpm", [1000.0, 2000.0]),
+                                             ("bmep", "bar", [2.0, 3.0])])
+(out / "points").mkdir(parents=True)
+for i, pt in enumerate(sw.points()):
+    row = {f"{m}.{k}": 0.1 * i + j for j, m in enumerate(("paper", "limit_aware"))
+           for k in ("torque_deviation_reduction", "peak_to_peak_reduction",
+                     "mhsg_average_power")}
+    (out / "points" / f"{point_key(pt)}.json").write_text(json.dumps(
+        {"ok": True, "row": row}))
+maps = write_maps(sw, out)
+th = np.linspace(-180, 180, 721)
+p = 1e5 * (1 + 20 * np.exp(-(th / 30) ** 2))
+pt = SimpleNamespace(name="p1", mode=4, theta=th, cycles=np.vstack([p, 1.01 * p]),
+                     mean=p)
+traces = plot_traces(SimpleNamespace(points=[pt]), {"lsq": [(th, p)]}, out)
+print(matplotlib.get_backend(), len(maps), traces)
+"""
+
+
+def test_sweep_maps_and_calibration_traces_leave_the_backend_alone(tmp_path):
+    """cdasys sweep and cdasys calibrate draw outside pyplot: a backend the user chose
+    stays (they used to call matplotlib.use("Agg"))."""
+    p = subprocess.run([sys.executable, "-c", SWEEP_PLOTS, str(tmp_path)],
+                       capture_output=True, text=True, cwd=ROOT,
+                       env={**os.environ, "MPLBACKEND": ""})
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split() == ["svg", "3", "['traces.png']"], p.stdout
+    assert (tmp_path / "map_mhsg_average_power.png").stat().st_size > 1000
+    assert (tmp_path / "traces.png").stat().st_size > 1000
+
+
+def test_study_controllers_in_parallel_give_the_sequential_results(tmp_path, capfd,
+                                                                   caplog):
+    """The controllers' runs on 2 processes: the same run folders (every signal of
+    results.nc equal), the same indices and the same plots as one after the other;
+    each line a worker prints is whole and names its controller."""
+    import xarray as xr
+
+    from cdasys.systems.study import run_mhsg_study
+    model = ROOT / "models/cda.yaml"
+    ov = {"experiment.cycles": 1}
+    seq = run_mhsg_study(model, tmp_path / "seq", ov, methods=["none", "paper"], jobs=1,
+                         progress=False)
+    capfd.readouterr()
+    caplog.set_level("INFO", logger="cdasys")     # the workers log at the study's level
+    par = run_mhsg_study(model, tmp_path / "par", ov, methods=["none", "paper"], jobs=2,
+                         progress=True)
+    err = capfd.readouterr().err
+    assert par["controllers"] == seq["controllers"]
+    assert par["plots"] == seq["plots"] and len(par["plots"]) == 5
+    assert par["engine"] == seq["engine"]
+    for m in ("none", "paper"):
+        with xr.open_dataset(tmp_path / "seq" / m / "results.nc", engine="h5netcdf") as a, \
+                xr.open_dataset(tmp_path / "par" / m / "results.nc",
+                                engine="h5netcdf") as b:
+            assert list(a.data_vars) == list(b.data_vars)
+            for n in a.data_vars:
+                np.testing.assert_array_equal(a[n].values, b[n].values, err_msg=n)
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert any(ln.startswith("[paper] integration:") for ln in lines), err
+    assert any(ln.startswith("[none] cdasys: pipeline:") for ln in lines), err
+    assert all(ln.startswith(("[none] ", "[paper] ")) for ln in lines
+               if "integration:" in ln), err
+
+
+KEY = """
+import sys
+import cdasys
+m = cdasys.load(sys.argv[1])
+print(m.simulator(compiled=False, progress=False).key)
+"""
+
+
+def test_the_model_and_its_library_key_are_the_same_in_every_process(tmp_path):
+    """The compile pipeline gives the same model whatever the process's string hash
+    seed (the matching of equations to unknowns used to iterate a set of strings):
+    the controllers' processes of a study, or two runs, share the cached C library
+    and give the same numbers. Seeds 1 and 3 gave two models of cda.yaml before."""
+    keys = set()
+    for seed in ("1", "3"):
+        p = subprocess.run([sys.executable, "-c", KEY, str(ROOT / "models/cda.yaml")],
+                           capture_output=True, text=True, cwd=ROOT,
+                           env={**os.environ, "PYTHONHASHSEED": seed})
+        assert p.returncode == 0, p.stderr
+        keys.add(p.stdout.split()[-1])
+    assert len(keys) == 1, keys
+
+
+def test_concurrent_first_compiles_share_the_cache(tmp_path):
+    """Two runs compiling the same model into an empty cache at once (the study's
+    processes on a first run): both complete, one library each kind, no partial
+    file (each is compiled in a temporary folder and renamed into place)."""
+    env = {**os.environ, "CDASYS_CACHE": str(tmp_path / "cache"), "MPLBACKEND": "Agg"}
+    procs = [subprocess.Popen([sys.executable, "-m", "cdasys", "-q", "run", str(TWO),
+                               "--compiled", "--out", str(tmp_path / f"r{k}")],
+                              cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for k in range(2)]
+    for p in procs:
+        out, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err
+    libs = sorted(f.name for f in (tmp_path / "cache").iterdir())
+    assert len([n for n in libs if n.endswith(".so") and not n.startswith("out-")]) == 1
+    assert len([n for n in libs if n.startswith("out-")]) == 1
+    assert all(n.endswith(".so") for n in libs), libs     # no temporary folder left
+    a, b = (open_result(tmp_path / f"r{k}") for k in range(2))
+    for n in a.names():
+        np.testing.assert_array_equal(a[n], b[n])
+
+
+def test_ctrl_c_stops_a_parallel_study_and_the_runs_keep_what_they_computed(tmp_path):
+    """Ctrl-C (SIGINT to the process group, as a terminal sends it) while the
+    controllers integrate on 2 processes: exit 130, each run being integrated writes its
+    folder with status interrupted, the run not started does not start."""
+    proc = subprocess.Popen([sys.executable, "-m", "cdasys", "run",
+                             str(ROOT / "models/cda.yaml"), "--jobs", "2",
+                             "--out", str(tmp_path / "s")], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, env={**os.environ, "MPLBACKEND": "Agg"})
+    assert proc.stderr is not None
+    seen, going = [], set()
+    for line in proc.stderr:        # both controllers past their first cycle
+        seen.append(line)
+        m = re.match(r"\[(paper|limit_aware)\] integration: +\d+% ([0-9.]+)/", line)
+        if m and float(m.group(2)) >= 1.5:
+            going.add(m.group(1))
+        if len(going) == 2:
+            break
+    assert len(going) == 2, seen
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "interrupted" in err
+    for m in ("paper", "limit_aware"):
+        s = json.loads((tmp_path / "s" / m / "summary.json").read_text())
+        assert s["status"] == "interrupted"
+        assert open_result(tmp_path / "s" / m).angle[-1] > 4 * np.pi   # a cycle kept
+    assert not (tmp_path / "s/none").exists()
+    assert not (tmp_path / "s/summary.json").exists()
