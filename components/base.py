@@ -545,6 +545,14 @@ class Component:
         parameters (e.g. a volume's mass from p0, T0). YAML `start:` takes precedence."""
         return {}
 
+    def exact_accounts(self) -> list[str]:
+        """Integrals (accounts) of this component that stay in the integrator's Newton
+        system instead of being CVODES quadratures: their balance with the states is then
+        a linear invariant of the BDF formula, exact to round-off at any tolerance (a
+        quadrature agrees with the states only to the Newton tolerance). Default none:
+        quadratures cost no Jacobian."""
+        return []
+
     def time_events(self) -> list[float]:
         """Times [s] at which the component's equations jump (a step's start time): the
         simulator ends a segment there, so the integrator does not step across a jump."""

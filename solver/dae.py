@@ -53,6 +53,8 @@ class DAE:
     z_nom: np.ndarray
     descriptions: dict[str, str] = field(default_factory=dict)
     torn: list[list[str]] = field(default_factory=list)
+    #: states kept in the Newton system although nothing depends on them (exact accounts)
+    exact: set[str] = field(default_factory=set)
 
     @property
     def is_ode(self) -> bool:
@@ -201,6 +203,7 @@ def solve_blocks(flat: FlatSystem, blocks: list[Block]) -> DAE:
         z_nom=np.array([_nom(V[n]) for n in z], dtype=float),
         descriptions={n: V[n].description for n in V},
         torn=torn,
+        exact={n for n in states if V[n].exact},
     )
     flat.steps.append("solve_blocks")
     return dae
@@ -352,7 +355,7 @@ def split_quadratures(dae: DAE, crank: str | None = None) -> tuple[list[int], li
     sp = ca.jacobian_sparsity(ca.vertcat(dae.ode, dae.alg), dae.xs)
     used = set(sp.get_col())
     keep = dae.x.index(crank) if crank in dae.x else None
-    dyn = [k for k in range(nx) if k in used or k == keep]
+    dyn = [k for k in range(nx) if k in used or k == keep or dae.x[k] in dae.exact]
     quad = [k for k in range(nx) if k not in dyn]
     return dyn, quad
 

@@ -41,6 +41,8 @@ class Var:
     max: float | None = None
     #: the start value was given (netlist start: or a component's start_values)
     start_given: bool = False
+    #: an account kept in the Newton system (Component.exact_accounts), not a quadrature
+    exact: bool = False
 
 
 @dataclass

@@ -253,6 +253,7 @@ def _instantiate_one(flat: FlatSystem, path: str, comp: Component) -> None:
             values[k] = v
     owed = 0
     owed_names: list[str] = []
+    exact = set(comp.exact_accounts())
     for k, d in comp.var_decls().items():
         sym, names = _syms(f"{path}.{k}", d.size)
         start, given = _start_of(comp, k, d)
@@ -261,7 +262,7 @@ def _instantiate_one(flat: FlatSystem, path: str, comp: Component) -> None:
             nom = abs(nominal) if nominal else (abs(st) if st else 1.0)
             flat.add_var(Var(n, s, d.unit, "var", path, start=float(st), nominal=nom,
                              description=d.description, min=d.min, max=d.max,
-                             start_given=given))
+                             start_given=given, exact=k in exact))
         values[k] = sym
         owed += d.size
         owed_names += names

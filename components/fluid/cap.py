@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..base import Component, FluidPort, Port, RealOutput, Variable, der, eq, inStream
+from ..base import Component, FluidPort, Parameter, Port, RealOutput, Variable, der, eq, inStream
 
 
 class Cap(Component):
@@ -51,7 +51,14 @@ class MassFlowSensor(Component):
 
     with the exact inflow/outflow split of `streams.py` at port_a (what the neighbours
     count as passing).
+
+    exact = true keeps the totals in the integrator's Newton system (not quadratures), so
+    that a group of volumes metered by sensors balances them to round-off at any
+    tolerance (`Component.exact_accounts`; the CDA loop's meters).
     """
+
+    exact = Parameter(kind="bool", default=False,
+                      description="totals exact against the states (Newton system)")
 
     m_flow = RealOutput("kg/s", "mass flow from port_a to port_b")
     m_total = Variable("kg", description="mass passed from port_a to port_b", nominal=1e-3)
@@ -60,6 +67,9 @@ class MassFlowSensor(Component):
     H_total = Variable("J", description="enthalpy passed (absolute)", nominal=100.0)
     port_a = Port(FluidPort)
     port_b = Port(FluidPort)
+
+    def exact_accounts(self) -> list[str]:
+        return ["m_total", "mXi_total", "H_total"] if self.param["exact"] else []
 
     def equations(self):
         from .streams import stream_flow

@@ -66,8 +66,8 @@ components:
   manifold_valve: {type: CommandedValve, params: {A_open: 12 cm^2}}
   # meters on the boundary of the deactivated cylinders' loop (its mass, species and
   # energy accounts: report: groups: cda_loop)
-  loop_meter_in: {type: MassFlowSensor}
-  loop_meter_ex: {type: MassFlowSensor}
+  loop_meter_in: {type: MassFlowSensor, params: {exact: true}}
+  loop_meter_ex: {type: MassFlowSensor, params: {exact: true}}
   # manifold 2 feeds the deactivated cylinders (1 and 4)
   manifold2: {type: Volume, params: {V: 0.9 l, p_start: $p_int, T_start: 310 K, Xi_start: [0, 0]}}
   map1: {type: PressureSensor}
