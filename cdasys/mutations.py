@@ -22,7 +22,20 @@ import yaml
 
 _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
-MODELS = Path(__file__).resolve().parent.parent / "models"
+
+
+def _models() -> Path:
+    """The models the campaign mutates: the source checkout's models/ (an editable
+    install), else models/ of the working folder (a checkout with cdasys installed into
+    site-packages, as CI runs the tests), else $CDASYS_MODELS."""
+    import os
+    for p in (os.environ.get("CDASYS_MODELS"), Path(__file__).resolve().parent.parent /
+              "models", Path.cwd() / "models"):
+        if p and (Path(p) / EXAMPLES[0][0]).is_file():
+            return Path(p)
+    return Path.cwd() / "models"
+
+
 #: (main file, the files it reads) relative to models/
 EXAMPLES = [
     ("examples/two_inertias.yaml", []),
@@ -36,6 +49,7 @@ ENGINES = [
     ("mode_switch.yaml", ["lib/engine_base.yaml"]),
     ("examples/na_variant.yaml", ["lib/engine_base.yaml", "lib/cylinder_unit.yaml"]),
 ]
+MODELS = _models()
 HOSTILE = [
     ".inf", "-.inf", ".nan", "1e400", "-1e400", "Infinity kg*m^2", "nan s", "inf s", "0",
     "-1", "0 s", "-1 s", "1e-300", "1" + "0" * 400, "9**9**9", "9**9**9 kg*m^2",

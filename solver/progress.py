@@ -60,13 +60,18 @@ def quiet_solver() -> Iterator[None]:
 
 class watch_interrupts:
     """While active (main thread only), a SIGINT sets `hit` and raises KeyboardInterrupt
-    as usual; CasADi swallows that exception inside an integrator call, `hit` stays."""
+    as usual; CasADi swallows that exception inside an integrator call, `hit` stays.
+    A further SIGINT while the run is already stopping (a terminal's Ctrl-C reaches a
+    study's workers and the study forwards its own) is ignored: it would otherwise
+    break off the keeping of what was computed."""
 
     def __init__(self) -> None:
         self.hit = False
         self._old: Any = None
 
     def _handler(self, signum: int, frame: Any) -> None:
+        if self.hit:
+            return
         self.hit = True
         raise KeyboardInterrupt
 

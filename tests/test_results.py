@@ -458,7 +458,7 @@ def test_study_controllers_in_parallel_give_the_sequential_results(tmp_path, cap
             for n in a.data_vars:
                 np.testing.assert_array_equal(a[n].values, b[n].values, err_msg=n)
     lines = [ln for ln in err.splitlines() if ln.strip()]
-    assert any(ln.startswith("[paper] integration:") for ln in lines), err
+    assert any(ln.startswith("[paper] cdasys: integration:") for ln in lines), err
     assert any(ln.startswith("[none] cdasys: pipeline:") for ln in lines), err
     assert all(ln.startswith(("[none] ", "[paper] ")) for ln in lines
                if "integration:" in ln), err
