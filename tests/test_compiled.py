@@ -30,3 +30,18 @@ def test_compiled_equals_interpreted_and_is_cached(models, tmp_path, monkeypatch
     assert r2["tank.p"][0] == pytest.approx(4e5)
     libs = list((tmp_path / "cache").glob("*.so"))
     assert len(libs) == 2       # the model's library and its output library
+
+
+@pytest.mark.parametrize("method", ["BDF", "LSODA"])
+def test_scipy_peer_integrates_the_same_segments_as_cvodes(models, method):
+    """The benchmark's peer (solver/peer.py): scipy's integrators on the simulator's own
+    segment function and Jacobian give CVODES's trajectory within the tolerances."""
+    from cdasys.solver.peer import ScipyPeer
+    m = cdasys.load(models / "examples" / "two_inertias.yaml")
+    a = m.simulator(compiled=False, progress=False).run()
+    sim = m.simulator(compiled=False, progress=False)
+    sim.peer = ScipyPeer(sim, method)
+    b = sim.run()
+    assert sim.peer.n_rhs > 10
+    for n in ("J1.phi", "J1.w"):
+        np.testing.assert_allclose(b[n], a[n], rtol=1e-4, atol=1e-5 * np.max(np.abs(a[n])))

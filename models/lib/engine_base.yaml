@@ -226,10 +226,12 @@ experiment:
   # tolerances: rtol on every state, atol on the states scaled by their nominal values.
   # The global error of a cycle is 10-30 rtol: rtol 1e-4 gave the indices within 0.5 %
   # of rtol 1e-9, but cycle-to-cycle IMEP changes of 1e-3 to 5e-3 in a converged run
-  # (noise above the 0.1 % steady-state criterion) and 1e-5 still 7e-4; 3e-6 gives 2.5e-4
-  # (docs/pipeline.md)
-  rtol: 3e-6
-  atol: 3e-8
+  # (noise above the 0.1 % steady-state criterion) and 1e-5 still 7e-4; 3e-6 gives 2.5e-4.
+  # The engine's energy account over a cycle closes to 1.5e-5..1.3e-4 of the fuel energy
+  # at 3e-6 (cycle to cycle, CDA at 1000 rpm, 2 bar) and 1.1e-5..2.3e-5 at 1e-6, for
+  # 15 % more integration time: 1e-6 (docs/pipeline.md)
+  rtol: 1e-6
+  atol: 1e-8
   # The default signals (every one stored lossless on the 0.5 deg grid in results.nc,
   # about 18 MB for a converged run): what the report, the plots and an engine engineer
   # look at first, and every mass of the model (for balances). Ask for more with
