@@ -24,6 +24,8 @@ A data set is a folder::
         fuel_mass: 7.73 mg             # fuel in it (direct injection before IVC)
         burned_gas_fraction: 0.101     # residual and EGR, mass fraction at IVC
     truth: {C_DE: 1.15, ...}           # only in generated data: the multipliers used
+    # generated data also says whether each point's engine run had reached its periodic
+    # state (engine_converged: true/false, see `engine_cycles` of a synth spec)
 
 The CSV: a header `crank_angle [deg],cycle_1 [bar],cycle_2 [bar],...` and one row per
 crank angle, local (0 = firing TDC), one full cycle (720 deg) on a uniform grid.

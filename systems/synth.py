@@ -42,7 +42,8 @@ from .closed_cycle import CCV_VARIED, MULTIPLIERS, ClosedCycle, ClosedCycleSpec,
 from .pressure_data import si_value
 from .yamlio import LDict, NetlistError
 
-SPEC_KEYS = {"description", "truth", "cycles", "ccv", "noise", "seed", "cylinder", "points"}
+SPEC_KEYS = {"description", "truth", "cycles", "ccv", "noise", "seed", "cylinder", "points",
+             "engine_cycles"}
 
 
 @dataclass
@@ -57,6 +58,10 @@ class SynthSpec:
     cylinder: int = 2
     description: str = ""
     where: dict[str, str] = field(default_factory=dict)
+    #: None: each point's engine runs to its periodic steady state (the default); N: the
+    #: engine runs N cycles and its last recorded cycle is used, steady or not (a quick
+    #: data set: the IVC state is then a real engine state, not a periodic one)
+    engine_cycles: int | None = None
 
 
 def load_spec(path: str | Path) -> SynthSpec:
@@ -109,17 +114,24 @@ def load_spec(path: str | Path) -> SynthSpec:
     cycles = num("cycles", 100, int)
     if cycles < 1:
         raise NetlistError("cycles must be at least 1", doc.where("cycles"))
+    engine_cycles = None
+    if "engine_cycles" in doc:
+        engine_cycles = num("engine_cycles", 0, int)
+        if engine_cycles < 3:
+            raise NetlistError("engine_cycles must be at least 3 (the recorded cycle is "
+                               "the last whole one)", doc.where("engine_cycles"))
     return SynthSpec(p, truth, points, cycles, num("ccv", 0.03, float), noise,
                      num("seed", 1, int), num("cylinder", 2, int),
-                     str(doc.get("description") or ""))
+                     str(doc.get("description") or ""), engine_cycles=engine_cycles)
 
 
 # -- one point (in a worker) ---------------------------------------------------------
 
 def synth_point(name: str, model: str, overrides: dict[str, Any], truth: dict[str, float],
-                cylinder: int, cycles: int, ccv: float, noise: float, seed: int
-                ) -> dict[str, Any]:
-    """Run the engine at one point, then record `cycles` cycles of one cylinder.
+                cylinder: int, cycles: int, ccv: float, noise: float, seed: int,
+                engine_cycles: int | None = None) -> dict[str, Any]:
+    """Run the engine at one point (to its steady state, or `engine_cycles` cycles),
+    then record `cycles` cycles of one cylinder.
     Returns {ok, point (dataset.yaml entry), theta, cycles (Pa), geometry} or an error;
     never raises."""
     os.environ.setdefault("MPLBACKEND", "Agg")
@@ -130,6 +142,8 @@ def synth_point(name: str, model: str, overrides: dict[str, Any], truth: dict[st
         for k in range(1, 5):
             for m in MULTIPLIERS:
                 ov[f"cyl{k}.{m}"] = truth[m]
+        if engine_cycles:
+            ov["experiment.cycles"] = engine_cycles
         mod = load(model, ov)
         c = f"cyl{cylinder}"
         if f"{c}.cyl" not in mod.components:
@@ -142,7 +156,7 @@ def synth_point(name: str, model: str, overrides: dict[str, Any], truth: dict[st
         outs = list(dict.fromkeys(list(mod.experiment.outputs) + names))
         res = mod.simulate(outputs=outs, progress=False)
         eng = res.summary.get("engine") or {}
-        if not eng.get("converged"):
+        if not eng.get("converged") and not engine_cycles:
             raise ValueError("the engine run did not reach a periodic cycle")
         if float(res[f"{c}.cyl.deac"][-1]) > 0.5:
             raise ValueError(f"cylinder {cylinder} is deactivated at this point")
@@ -204,6 +218,7 @@ def synth_point(name: str, model: str, overrides: dict[str, Any], truth: dict[st
             "ivc": f"{ivc_local:.4f} deg", "evo": f"{evo:.4f} deg",
             "trapped_mass": f"{m * 1e6:.6f} mg", "fuel_mass": f"{m_f * 1e6:.6f} mg",
             "burned_gas_fraction": round(m_bg / m, 6),
+            "engine_converged": bool(eng.get("converged")),
         }
         return {"ok": True, "point": point, "theta": theta, "cycles": out,
                 "geometry": geom, "T_wall": float(P["T_wall"]),
@@ -227,7 +242,8 @@ def generate(spec: SynthSpec, out: Path, jobs: int = 0, scheduler: str | None = 
     out.mkdir(parents=True, exist_ok=True)
     names = list(spec.points)
     args = [(n, str(spec.points[n]["model"]), spec.points[n]["overrides"], spec.truth,
-             spec.cylinder, spec.cycles, spec.ccv, spec.noise, spec.seed + 1000 * i)
+             spec.cylinder, spec.cycles, spec.ccv, spec.noise, spec.seed + 1000 * i,
+             spec.engine_cycles)
             for i, n in enumerate(names)]
     t0 = time.perf_counter()
     with Workers(jobs or min(len(names), os.cpu_count() or 1), scheduler) as w:
@@ -248,7 +264,8 @@ def generate(spec: SynthSpec, out: Path, jobs: int = 0, scheduler: str | None = 
         "points": {},
         "truth": spec.truth,
         "generated": {"spec": str(spec.path), "cycles": spec.cycles, "ccv": spec.ccv,
-                      "noise": f"{spec.noise / 1e5:g} bar", "seed": spec.seed},
+                      "noise": f"{spec.noise / 1e5:g} bar", "seed": spec.seed,
+                      "engine_cycles": spec.engine_cycles or "steady state"},
     }
     for n, r in zip(names, results):
         write_cycles(out / f"{n}.csv", r["theta"], r["cycles"])

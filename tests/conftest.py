@@ -14,10 +14,13 @@ MODELS = ROOT / "models"
 
 
 @pytest.fixture(autouse=True, scope="session")
-def _cache(tmp_path_factory):
-    """The test session compiles into its own cache folder."""
+def _cache(tmp_path_factory, worker_id):
+    """The test session compiles into its own cache folder (one for all its parallel
+    workers: a model compiles once, the others wait for it)."""
     old = os.environ.get("CDASYS_CACHE")
-    os.environ["CDASYS_CACHE"] = str(tmp_path_factory.getbasetemp() / "cache")
+    base = tmp_path_factory.getbasetemp()
+    os.environ["CDASYS_CACHE"] = str((base.parent if worker_id != "master" else base)
+                                     / "cache")
     yield
     if old is None:
         os.environ.pop("CDASYS_CACHE", None)
@@ -118,3 +121,21 @@ def timeseries():
             out["crank angle"] = np.degrees(r.angle)
         return out
     return _read
+
+
+# -- on parallel workers (pytest-xdist, `-n auto --dist loadgroup` in pyproject.toml) --
+#: fixtures a test session builds once and many tests read: the tests that use one run
+#: on the same worker (else each worker would build its own: the main job twice)
+SHARED = {"cda_study": "engine_runs", "cda_run": "engine_runs", "normal_run": "engine_runs"}
+#: module fixtures that cost a simulation: their module's tests stay together
+MODULE_SHARED = {"data", "calibration", "cc", "cda_tight"}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        names = set(getattr(item, "fixturenames", ()))
+        group = next((g for f, g in SHARED.items() if f in names), None)
+        if group is None and names & MODULE_SHARED:
+            group = f"module:{item.module.__name__}"
+        if group is not None:
+            item.add_marker(pytest.mark.xdist_group(group))

@@ -17,7 +17,8 @@ import pytest
 from cdasys.systems.closed_cycle import MULTIPLIERS, ClosedCycle, ClosedCycleSpec, ccv_nodes
 
 ROOT = Path(__file__).resolve().parent.parent
-SPEC = ROOT / "models" / "calibration" / "synth.yaml"
+SPEC = ROOT / "tests" / "data" / "synth_quick.yaml"   # synth.yaml's points, 8 engine cycles
+FULL_SPEC = ROOT / "models" / "calibration" / "synth.yaml"
 
 
 def _spec(**kw) -> ClosedCycleSpec:
@@ -115,11 +116,31 @@ def data(tmp_path_factory, cli_module):
     return out, p.stdout
 
 
+def test_the_users_synth_spec_is_the_tests_with_engines_to_steady_state():
+    """models/calibration/synth.yaml (what a user runs) and the tests' quick spec: the
+    same points, truth, noise and variation; the user's engines run to steady state."""
+    from cdasys.systems.synth import load_spec
+    full, quick = load_spec(FULL_SPEC), load_spec(SPEC)
+    assert full.engine_cycles is None and quick.engine_cycles == 8
+    assert list(full.points) == list(quick.points) and len(full.points) == 10
+    for n in full.points:
+        assert full.points[n]["model"] == quick.points[n]["model"]
+        assert {k: v.value for k, v in full.points[n]["overrides"].items()} == \
+            {k: v.value for k, v in quick.points[n]["overrides"].items()}
+    assert (full.truth, full.cycles, full.ccv, full.noise, full.seed) == \
+        (quick.truth, quick.cycles, quick.ccv, quick.noise, quick.seed)
+
+
 def test_synth_writes_the_data_set(data):
     out, stdout = data
+    import yaml
+
     from cdasys.systems.pressure_data import load_data
     d = load_data(out)
     assert len(d.points) == 10
+    doc = yaml.safe_load((out / "dataset.yaml").read_text())
+    assert doc["generated"]["engine_cycles"] == 8
+    assert all(p["engine_converged"] is False for p in doc["points"].values())
     assert d.truth == {"C_DE": 1.15, "C_FKG": 1.5, "C_TFS": 0.85, "C_TLS": 1.3}
     assert {pt.mode for pt in d.points} == {4, 2}
     for pt in d.points:
@@ -173,16 +194,17 @@ def test_least_squares_recovers_the_known_multipliers(calibration):
 
 def test_gradient_fit_needs_far_fewer_runs_than_the_grid_search(data, tmp_path, cli):
     """Both methods on three points (one per kind: 4 cylinders, EGR, CDA), the plain
-    mean-cycle objective, the default grid (5 values x 4 levels): least squares needs
-    a small fraction of the grid's model runs and reaches a lower objective."""
+    mean-cycle objective, the paper's grid of 5 values per multiplier with one
+    refinement (2 levels; the default is 4): least squares needs a small fraction of
+    the grid's model runs and reaches a lower objective."""
     small = _subset(data[0], tmp_path / "small",
                     ["n1000_b2_4cyl", "n2000_b4_egr15", "n2000_b4_cda"])
     out = tmp_path / "report"
     p = _run(cli, "calibrate", str(small), "--method", "both", "--ccv", "0", "--jobs",
-             "2", "--out", str(out), timeout=1200)
+             "2", "--grid-levels", "2", "--out", str(out), timeout=1200)
     rep = json.loads((out / "calibration.json").read_text())
     g, lsq = rep["methods"]["grid"], rep["methods"]["lsq"]
-    assert g["model_runs"] == 4 * 5 ** 4 * 3
+    assert g["model_runs"] == 2 * 5 ** 4 * 3
     assert lsq["model_runs"] + lsq["sensitivity_runs"] < g["model_runs"] / 20
     assert lsq["objective"] < g["objective"]
     assert lsq["wall_time"] > 0 and g["wall_time"] > 0     # reported (not a speed test)
@@ -196,17 +218,17 @@ def test_gradient_fit_needs_far_fewer_runs_than_the_grid_search(data, tmp_path, 
 
 
 def test_calibration_on_dask_gives_the_local_result(data, tmp_path, cli):
-    """Two points, least squares, locally and through a real Dask scheduler with two
-    workers on this machine: the same multipliers."""
+    """Two points, least squares (mean-cycle objective), locally and through a real
+    Dask scheduler with two workers on this machine: the same multipliers."""
     distributed = pytest.importorskip("distributed")
     small = _subset(data[0], tmp_path / "small", ["n1000_b2_4cyl", "n2000_b4_cda"])
     local = tmp_path / "local"
-    _run(cli, "calibrate", str(small), "--out", str(local))
+    _run(cli, "calibrate", str(small), "--ccv", "0", "--out", str(local))
     env_path = os.environ.get("PYTHONPATH")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   host="127.0.0.1", dashboard_address=None) as cluster:
-        p = _run(cli, "calibrate", str(small), "--out", str(tmp_path / "dask"),
-                 "--scheduler", cluster.scheduler_address)
+        p = _run(cli, "calibrate", str(small), "--ccv", "0", "--out",
+                 str(tmp_path / "dask"), "--scheduler", cluster.scheduler_address)
     assert "Dask at tcp://127.0.0.1" in p.stdout
     a = json.loads((local / "calibration.json").read_text())["methods"]["lsq"]
     b = json.loads((tmp_path / "dask" / "calibration.json").read_text())["methods"]["lsq"]

@@ -490,16 +490,21 @@ def test_the_model_and_its_library_key_are_the_same_in_every_process(tmp_path):
 def test_concurrent_first_compiles_share_the_cache(tmp_path):
     """Two runs compiling the same model into an empty cache at once (the study's
     processes on a first run): both complete, one library each kind, no partial
-    file (each is compiled in a temporary folder and renamed into place)."""
+    file (each is compiled in a temporary folder and renamed into place), and only one
+    of them compiles (the other waits for its libraries)."""
     env = {**os.environ, "CDASYS_CACHE": str(tmp_path / "cache"), "MPLBACKEND": "Agg"}
-    procs = [subprocess.Popen([sys.executable, "-m", "cdasys", "-q", "run", str(TWO),
+    procs = [subprocess.Popen([sys.executable, "-m", "cdasys", "run", str(TWO),
                                "--compiled", "--out", str(tmp_path / f"r{k}")],
                               cwd=ROOT, env=env, stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True) for k in range(2)]
+    errs = []
     for p in procs:
         out, err = p.communicate(timeout=300)
         assert p.returncode == 0, err
-    libs = sorted(f.name for f in (tmp_path / "cache").iterdir())
+        errs.append(err)
+    assert sum("C compile: the model's" in e for e in errs) == 1, errs
+    libs = sorted(f.name for f in (tmp_path / "cache").iterdir()
+                  if f.name != ".locks")          # the compilers' lock files
     assert len([n for n in libs if n.endswith(".so") and not n.startswith("out-")]) == 1
     assert len([n for n in libs if n.startswith("out-")]) == 1
     assert all(n.endswith(".so") for n in libs), libs     # no temporary folder left
