@@ -29,6 +29,8 @@ class Experiment:
     output_angle: float | None = None
     max_num_steps: int = 200000
     outputs: list[str] = field(default_factory=lambda: ["*"])
+    #: of the outputs, those computed for the run's own report only (Result.internal)
+    internal_outputs: list[str] = field(default_factory=list)
     progress: bool = True
     quad_error_control: bool = False
 

@@ -25,6 +25,10 @@ class Result:
     descriptions: dict[str, str] = field(default_factory=dict)
     summary: dict[str, Any] = field(default_factory=dict)
     failed: str | None = None
+    #: signals the run computed for its own report (the accounts' integrals), readable
+    #: here (`res[name]`) but not among `names()`, so not written to results.nc, the CSV
+    #: or the .mat unless the experiment's outputs ask for them
+    internal: set[str] = field(default_factory=set)
 
     # -- access ---------------------------------------------------------------------
     def __getitem__(self, name: str) -> np.ndarray:
@@ -40,7 +44,8 @@ class Result:
         return name in self.signals
 
     def names(self) -> list[str]:
-        return list(self.signals)
+        """The signals of the run's outputs (without its internal ones)."""
+        return [n for n in self.signals if n not in self.internal]
 
     def unit(self, name: str) -> str:
         return self.units.get(name, "1")
@@ -78,7 +83,7 @@ class Result:
         ang = new if kind == "angle" else (None if self.angle is None else
                                            np.interp(new, b, self.angle[keep]))
         return Result(t, sig, dict(self.units), ang, dict(self.descriptions),
-                      dict(self.summary), self.failed)
+                      dict(self.summary), self.failed, set(self.internal))
 
     def __post_init__(self) -> None:
         # units as engineers write them (N*m, kg*m^2), the same in the store and files

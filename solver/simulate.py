@@ -494,7 +494,8 @@ class Simulator:
             angle = signals[self.exp.crank]
         return Result(time=T, signals=signals, units=units, angle=angle,
                       descriptions={n: self.dae.descriptions.get(n, "")
-                                    for n in signals}, failed=failed)
+                                    for n in signals}, failed=failed,
+                      internal=set(self.exp.internal_outputs) & set(signals))
 
 
 def simulate(compiled: Compiled, exp: Experiment) -> Result:

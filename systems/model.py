@@ -176,9 +176,16 @@ class Model:
         exp = self.experiment_with(**settings) if settings else self.experiment
         comp = self.compile()
         self._experiment_against(exp, comp)
+        from .accounts import account_outputs
         from .report import cylinders, engine_outputs
         if cylinders(self) and exp.outputs != ["*"]:
+            import fnmatch
+            asked = list(exp.outputs)
             exp.outputs = list(dict.fromkeys(exp.outputs + engine_outputs(self)))
+            # the accounts' integrals: computed for summary.json, stored only if asked
+            if not exp.internal_outputs:      # (a second call: exp.outputs has them)
+                exp.internal_outputs = [n for n in account_outputs(self) if not any(
+                    fnmatch.fnmatchcase(n, p) for p in asked)]
         return Simulator(comp, exp)
 
     def simulate(self, **settings: Any) -> Result:

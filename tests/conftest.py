@@ -128,7 +128,25 @@ def timeseries():
 #: on the same worker (else each worker would build its own: the main job twice)
 SHARED = {"cda_study": "engine_runs", "cda_run": "engine_runs", "normal_run": "engine_runs"}
 #: module fixtures that cost a simulation: their module's tests stay together
-MODULE_SHARED = {"data", "calibration", "cc", "cda_tight"}
+MODULE_SHARED = {"cc", "cda_tight"}
+
+
+def shared_once(tmp_path_factory, worker_id: str, name: str, build) -> Path:
+    """A folder built once per test session for all its parallel workers: the first
+    worker to ask builds it (`build(folder)`), the others wait for it (a file lock)."""
+    import fcntl
+    base = tmp_path_factory.getbasetemp()
+    root = base.parent if worker_id != "master" else base
+    folder, done = root / name, root / f"{name}.done"
+    with open(root / f"{name}.lock", "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            if not done.exists():
+                build(folder)
+                done.write_text("ok")
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+    return folder
 
 
 def pytest_collection_modifyitems(config, items):
@@ -139,3 +157,15 @@ def pytest_collection_modifyitems(config, items):
             group = f"module:{item.module.__name__}"
         if group is not None:
             item.add_marker(pytest.mark.xdist_group(group))
+
+
+@pytest.fixture(scope="session")
+def shared(tmp_path_factory, worker_id):
+    """shared(name, build) -> a folder built once for the session's workers."""
+    return lambda name, build: shared_once(tmp_path_factory, worker_id, name, build)
+
+
+@pytest.fixture(scope="session")
+def cli_session():
+    """The cdasys command, for session-scoped fixtures."""
+    return run_cli

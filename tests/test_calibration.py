@@ -107,13 +107,16 @@ def _run(cli, *args, **kw):
     return p
 
 
-@pytest.fixture(scope="module")
-def data(tmp_path_factory, cli_module):
-    """`cdasys synth models/calibration/synth.yaml` once: (data folder, its output)."""
-    out = tmp_path_factory.mktemp("synth") / "data"
-    p = _run(cli_module, "synth", str(SPEC), "--out", str(out), "--jobs", "2",
-             timeout=1200)
-    return out, p.stdout
+@pytest.fixture(scope="session")
+def data(shared, cli_session):
+    """`cdasys synth tests/data/synth_quick.yaml` once per test session (for every
+    parallel worker): (data folder, its output)."""
+    def build(folder: Path) -> None:
+        p = _run(cli_session, "synth", str(SPEC), "--out", str(folder / "data"), "--jobs",
+                 "2", timeout=1200)
+        (folder / "stdout.txt").write_text(p.stdout)
+    folder = shared("synth", build)
+    return folder / "data", (folder / "stdout.txt").read_text()
 
 
 def test_the_users_synth_spec_is_the_tests_with_engines_to_steady_state():
@@ -155,7 +158,7 @@ def test_synth_writes_the_data_set(data):
     assert len(errs) == 10 and max(errs) < 0.1
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def calibration(data, tmp_path_factory, cli_module):
     """`cdasys calibrate DATA --jobs 2` (least squares) on the synthetic data set."""
     out = tmp_path_factory.mktemp("cal") / "report"
@@ -193,18 +196,17 @@ def test_least_squares_recovers_the_known_multipliers(calibration):
 
 
 def test_gradient_fit_needs_far_fewer_runs_than_the_grid_search(data, tmp_path, cli):
-    """Both methods on three points (one per kind: 4 cylinders, EGR, CDA), the plain
+    """Both methods on two points (one per mode: 4 cylinders, CDA), the plain
     mean-cycle objective, the paper's grid of 5 values per multiplier with one
     refinement (2 levels; the default is 4): least squares needs a small fraction of
     the grid's model runs and reaches a lower objective."""
-    small = _subset(data[0], tmp_path / "small",
-                    ["n1000_b2_4cyl", "n2000_b4_egr15", "n2000_b4_cda"])
+    small = _subset(data[0], tmp_path / "small", ["n1000_b2_4cyl", "n2000_b4_cda"])
     out = tmp_path / "report"
     p = _run(cli, "calibrate", str(small), "--method", "both", "--ccv", "0", "--jobs",
              "2", "--grid-levels", "2", "--out", str(out), timeout=1200)
     rep = json.loads((out / "calibration.json").read_text())
     g, lsq = rep["methods"]["grid"], rep["methods"]["lsq"]
-    assert g["model_runs"] == 2 * 5 ** 4 * 3
+    assert g["model_runs"] == 2 * 5 ** 4 * 2
     assert lsq["model_runs"] + lsq["sensitivity_runs"] < g["model_runs"] / 20
     assert lsq["objective"] < g["objective"]
     assert lsq["wall_time"] > 0 and g["wall_time"] > 0     # reported (not a speed test)

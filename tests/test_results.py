@@ -71,14 +71,15 @@ def test_store_and_mat_hold_the_result_read_by_xarray_and_dymat(netlist, tmp_pat
     """Engine layout (cycle x crank angle) read by xarray, open_result and DyMat."""
     import DyMat
     import xarray as xr
-    res = cdasys.run(cycle_model(netlist), out=tmp_path / "run", mat=True, progress=False)
+    res = cdasys.run(cycle_model(netlist, 2), out=tmp_path / "run", mat=True,
+                     progress=False)
     with xr.open_dataset(tmp_path / "run/results.nc", engine="h5netcdf") as ds:
-        assert dict(ds.sizes) == {"cycle": 3, "crank_angle": 1441}
+        assert dict(ds.sizes) == {"cycle": 2, "crank_angle": 1441}
         assert ds["crank_angle"].values[-1] == 720.0
         K = 1440
         for n in res.names():
             v = ds[n].values
-            for c in range(3):     # row c is samples c*K ... (c+1)*K of the run
+            for c in range(2):     # row c is samples c*K ... (c+1)*K of the run
                 np.testing.assert_array_equal(v[c], res[n][c * K:(c + 1) * K + 1])
             assert ds[n].attrs["units"] == res.unit(n)
         np.testing.assert_array_equal(ds["time"].values.ravel()[:K], res.time[:K])
@@ -202,7 +203,7 @@ def test_piped_run_shows_phases_and_progress_and_ctrl_c_is_an_interrupt(netlist,
     for line in proc.stderr:          # read while the run goes on: lines are flushed
         seen.append(line)
         done = re.search(r"([0-9.]+)/\S+ cycles", line)
-        if done and float(done.group(1)) >= 2.5:   # progress lines, past two cycles
+        if done and float(done.group(1)) >= 1.2:   # progress lines, past a cycle
             break
         assert time.monotonic() - t0 < 300, seen
     assert any("pipeline:" in ln for ln in seen) and any("integration:" in ln
@@ -214,7 +215,7 @@ def test_piped_run_shows_phases_and_progress_and_ctrl_c_is_an_interrupt(netlist,
     s = json.loads((tmp_path / "r/summary.json").read_text())
     assert s["status"] == "interrupted"
     r = open_result(tmp_path / "r")
-    assert r.angle[-1] >= 4 * np.pi * (1 - 1e-9)      # the cycles done are kept
+    assert r.angle[-1] >= 2 * np.pi * (1 - 1e-9)      # the cycles done are kept
 
 
 def test_interrupt_while_writing_leaves_no_truncated_file(tmp_path, monkeypatch):

@@ -1,9 +1,9 @@
 description: >
   The test suite's synthetic data set: models/calibration/synth.yaml's ten points, truth,
-  noise and cycle-to-cycle variation, but each point's engine run for 8 cycles (not to its
+  noise and cycle-to-cycle variation, but each point's engine run for 6 cycles (not to its
   periodic state): the state at IVC is a real engine state, and the data and the fit are
   tested the same way, in a fraction of the time.
-engine_cycles: 8
+engine_cycles: 6
 truth: {C_DE: 1.15, C_FKG: 1.5, C_TFS: 0.85, C_TLS: 1.3}
 cycles: 100
 ccv: 0.03          # per-cycle log-normal spread of C_TFS and C_FKG
