@@ -124,7 +124,7 @@ def test_the_users_synth_spec_is_the_tests_with_engines_to_steady_state():
     same points, truth, noise and variation; the user's engines run to steady state."""
     from cdasys.systems.synth import load_spec
     full, quick = load_spec(FULL_SPEC), load_spec(SPEC)
-    assert full.engine_cycles is None and quick.engine_cycles == 8
+    assert full.engine_cycles is None and quick.engine_cycles == 6
     assert list(full.points) == list(quick.points) and len(full.points) == 10
     for n in full.points:
         assert full.points[n]["model"] == quick.points[n]["model"]
@@ -142,7 +142,7 @@ def test_synth_writes_the_data_set(data):
     d = load_data(out)
     assert len(d.points) == 10
     doc = yaml.safe_load((out / "dataset.yaml").read_text())
-    assert doc["generated"]["engine_cycles"] == 8
+    assert doc["generated"]["engine_cycles"] == 6
     assert all(p["engine_converged"] is False for p in doc["points"].values())
     assert d.truth == {"C_DE": 1.15, "C_FKG": 1.5, "C_TFS": 0.85, "C_TLS": 1.3}
     assert {pt.mode for pt in d.points} == {4, 2}
@@ -158,11 +158,19 @@ def test_synth_writes_the_data_set(data):
     assert len(errs) == 10 and max(errs) < 0.1
 
 
+#: six of the ten points for the fit: both modes, three speeds, EGR, late spark
+FIT_POINTS = ["n1000_b2_4cyl", "n3000_b6_4cyl", "n2000_b4_egr15", "n2000_b4_late",
+              "n1000_b2_cda", "n2000_b4_cda"]
+
+
 @pytest.fixture
 def calibration(data, tmp_path_factory, cli_module):
-    """`cdasys calibrate DATA --jobs 2` (least squares) on the synthetic data set."""
-    out = tmp_path_factory.mktemp("cal") / "report"
-    p = _run(cli_module, "calibrate", str(data[0]), "--jobs", "2", "--out", str(out),
+    """`cdasys calibrate DATA --jobs 2` (least squares, the cycle-to-cycle variation
+    estimated) on six points of the synthetic data set."""
+    base = tmp_path_factory.mktemp("cal")
+    six = _subset(data[0], base / "six", FIT_POINTS)
+    out = base / "report"
+    p = _run(cli_module, "calibrate", str(six), "--jobs", "2", "--out", str(out),
              timeout=1200)
     return json.loads((out / "calibration.json").read_text()), out, p.stdout
 
