@@ -5,7 +5,8 @@ is compiled), so that a comparison with CVODES measures the integrators, not the
 Same tolerances (rtol, and atol on the scaled states), same segmentation (the simulator
 calls `integrate` for each segment exactly as it calls its CVODES integrator), and the
 accounting integrals outside the error test (as CVODES's default here): they ride along
-as extra states with an absolute tolerance too large to limit a step. ODE models only.
+as extra states with an absolute tolerance too large to limit a step (their rows of the
+Jacobian left out). ODE models only.
 """
 
 from __future__ import annotations
@@ -37,7 +38,10 @@ class ScipyPeer:
         self.nx, self.nq = nx, quad.size1()
         rhs = ca.vertcat(ode, quad)
         self.F = ca.Function("peer_f", [t, x, p], [rhs])
-        jac = ca.jacobian(rhs, x)
+        # the state Jacobian of the dynamic part (the compiled one where the simulator is
+        # compiled); the accounting integrals' rows left out: they do not feed back, and
+        # the Newton iteration converges without them
+        jac = ca.vertcat(ca.jacobian(ode, x), ca.MX(self.nq, nx))
         self.J = ca.Function("peer_j", [t, x, p], [jac])
         sp_ = self.J.sparsity_out(0)
         self._rows, self._cols = (np.asarray(v) for v in sp_.get_triplet())

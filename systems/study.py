@@ -270,6 +270,19 @@ def run_mhsg_study(path: str | Path, out: Path, overrides: dict[str, Any] | None
         "timings": {m: done[m].summary.get("timings") for m in runs},
     }
     text = study_table(runs)
+    # the accounts of each run's converged cycle: the whole account of the engine
+    # without MHSG torque (the first run if there is none), the closures of every run
+    acc = {m: {k: done[m].summary.get(k) for k in ("energy_closure",
+                                                    "loop_species_closure")}
+           for m in runs if done[m].summary.get("accounts")}
+    if acc:
+        from .accounts import accounts_text
+        summary["accounts"] = acc
+        first = "none" if "none" in acc else next(iter(acc))
+        text += f"\n  {first}:\n" + accounts_text(done[first].summary["accounts"])
+        text += "\n  energy closure (of the fuel energy) " + ", ".join(
+            f"{m} {a['energy_closure']:.2e}" for m, a in acc.items()
+            if a["energy_closure"] is not None)
     from .transition import study_transitions, transitions_text
     tr = study_transitions(base, {m: done[m].traces for m in methods})
     if tr is not None:

@@ -135,8 +135,13 @@ def _ctrl(s: dict, method: str) -> dict:
 
 def test_main_job_prints_the_table_and_writes_the_study(cda_study):
     s, out, stdout = cda_study
-    for line in ("TD red.", "none", "paper", "limit_aware"):
+    for line in ("TD red.", "none", "paper", "limit_aware", "energy account of the last "
+                 "cycle", "mass account of cda_loop", "energy closure (of the fuel energy)"):
         assert line in stdout
+    # every controller's run closes its energy account (the first law, issue 11)
+    assert set(s["accounts"]) == {"none", "paper", "limit_aware"}
+    for a in s["accounts"].values():
+        assert abs(a["energy_closure"]) < 1e-4 and a["loop_species_closure"] < 1e-9
     for m in ("paper", "limit_aware"):
         c = _ctrl(s, m)
         for k in ("torque_deviation_reduction", "peak_to_peak_reduction",
