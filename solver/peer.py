@@ -41,7 +41,16 @@ class ScipyPeer:
         # the state Jacobian of the dynamic part (the compiled one where the simulator is
         # compiled); the accounting integrals' rows left out: they do not feed back, and
         # the Newton iteration converges without them
-        jac = ca.vertcat(ca.jacobian(ode, x), ca.MX(self.nq, nx))
+        if getattr(sim.exp, "compiled", False):
+            # the compiled dynamic part (the oracle also calls the accounting integrals'
+            # library, which has no derivatives)
+            from .dae import cache_dir
+            dyn = ca.external("cdasys_dyn", str(cache_dir() / f"{sim.key}.so"))
+            ode_d = dyn(t, x, ca.MX(0, 1), p, ca.MX(nu, 1))[0]
+            jx = ca.jacobian(ode_d, x)
+        else:
+            jx = ca.jacobian(ode, x)
+        jac = ca.vertcat(jx, ca.MX(self.nq, nx))
         self.J = ca.Function("peer_j", [t, x, p], [jac])
         sp_ = self.J.sparsity_out(0)
         self._rows, self._cols = (np.asarray(v) for v in sp_.get_triplet())
