@@ -44,7 +44,7 @@ class ScipyPeer:
         if getattr(sim.exp, "compiled", False):
             # the compiled dynamic part (the oracle also calls the accounting integrals'
             # library, which has no derivatives)
-            from .dae import cache_dir
+            from .ccode import cache_dir
             dyn = ca.external("cdasys_dyn", str(cache_dir() / f"{sim.key}.so"))
             ode_d = dyn(t, x, ca.MX(0, 1), p, ca.MX(nu, 1))[0]
             jx = ca.jacobian(ode_d, x)

@@ -40,7 +40,8 @@ from cdasys.components.base import SampledBlock
 from . import failure
 from .blocks import Blocks
 from .bounds import check_bounds
-from .dae import compile_functions, output_function, segment_functions, split_quadratures
+from .ccode import compile_functions
+from .dae import output_function, segment_functions, split_quadratures
 from .events import CrankEvents, EventError
 from .experiment import Experiment, select_outputs
 from .outputs import OutputEvaluator
