@@ -172,8 +172,9 @@ def _run_parallel(cmds: list[list[str]]) -> None:
     """Run the commands, at most one per available core at a time (in the order given);
     raise CalledProcessError for the first that fails."""
     import time
-    n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else \
-        (os.cpu_count() or 1)
+
+    from .cores import available_cores
+    n = available_cores()
     pending = list(cmds)
     running: list[tuple[list[str], subprocess.Popen[bytes], Any]] = []
     failed: subprocess.CalledProcessError | None = None

@@ -150,7 +150,8 @@ def draw_in_processes(jobs: list[tuple[str, Any]], processes: int | None = None
             mp.current_process().daemon or threading.active_count() > 1:
         return None
     ctx = mp.get_context("fork")
-    n = max(1, min(processes or _cores(), len(jobs)))
+    from .cores import available_cores
+    n = max(1, min(processes or available_cores(), len(jobs)))
     nxt = ctx.Value("i", 0)
 
     def child(conn: Any) -> None:
@@ -225,10 +226,6 @@ def abort_drawing(handle: Any, folder: Path) -> None:
             tmp.unlink(missing_ok=True)
 
 
-def _cores() -> int:
-    import os
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else \
-        (os.cpu_count() or 1)
 
 
 def label(name: str) -> str:

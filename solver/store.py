@@ -278,8 +278,8 @@ def _encoded(items: list[Any]) -> Any:
     computed on threads (zlib and ISA-L release the GIL while they deflate)."""
     from concurrent.futures import ThreadPoolExecutor
     deflate = _deflate()
-    n = min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
-            else (os.cpu_count() or 1), 4)
+    from .cores import available_cores
+    n = min(available_cores(), 4)
     with ThreadPoolExecutor(max(n, 1)) as pool:
         futs = [pool.submit(_encode, np.asarray(v, dtype=float), deflate) if packed
                 and np.asarray(v).size else None for _, v, _, _, packed in items]

@@ -28,14 +28,13 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
+from cdasys.solver.cores import available_cores
+
 from .study import ControllerRun, controller_run
 
 log = logging.getLogger("cdasys")
 
 
-def available_cores() -> int:
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else \
-        (os.cpu_count() or 1)
 
 
 def run_controllers(path: str | Path, overrides: dict[str, Any] | None, ctrl: str,
