@@ -223,5 +223,8 @@ def _task(path: str, overrides: dict[str, Any] | None, ctrl: str, meth: str, out
         _QUEUE.put(run)
         _preload()      # once a worker, before its plot processes are forked
 
-    return controller_run(path, overrides, ctrl, meth, out, command, csv, mat,
-                          send=send, settings=settings)
+    run = controller_run(path, overrides, ctrl, meth, out, command, csv, mat,
+                         send=send, settings=settings)
+    if run.interrupted:      # Ctrl-C reached this worker: no further run starts here,
+        _STOP.set()          # even before the study has seen its own interrupt
+    return run
