@@ -166,8 +166,10 @@ def _print_run(s: dict[str, Any], out: Path, wall: float) -> None:
 
 def _run_study(args: argparse.Namespace, model: Any) -> int:
     from cdasys.systems.study import run_mhsg_study
-    out = _run_folder(args)
     spec = model.doc["study"]
+    if isinstance(spec, dict) and spec.get("type") == "sensitivity":
+        return _run_sensitivity(args, model)
+    out = _run_folder(args)
     methods = list(spec.get("methods", ["none", "paper", "limit_aware"]))
     print(f"cdasys: {args.file} -> {out}/ (MHSG study: {', '.join(methods)})")
     settings: dict[str, Any] = {}
@@ -195,6 +197,27 @@ def _run_study(args: argparse.Namespace, model: Any) -> int:
     print(f"  {time.perf_counter() - t0:.1f} s; wrote {out}/summary.json, "
           f"{len(s.get('plots', []))} plots, and a run folder per controller")
     return 0
+
+
+def _run_sensitivity(args: argparse.Namespace, model: Any) -> int:
+    """A sensitivity study (systems/sensitivity.py): its points on local processes
+    (--jobs), the points of an earlier run with the same settings reused (--out)."""
+    from cdasys.systems.sensitivity import parse_spec, points, run_sensitivity
+    spec = parse_spec(model, args.file)
+    out = Path(args.out) if args.out else Path("runs") / Path(args.file).stem
+    if args.jobs is not None and args.jobs < 0:
+        raise CliError("--jobs must be 0 (the available cores) or more")
+    print(f"cdasys: {args.file} -> {out}/ (sensitivity study: {len(spec['assumptions'])} "
+          f"assumptions, {len(points(spec))} points, each an MHSG study of "
+          f"{', '.join(spec['methods'])})")
+    t0 = time.perf_counter()
+    s = run_sensitivity(args.file, out, _parse_sets(getattr(args, "set", None) or []),
+                        jobs=args.jobs or None,
+                        progress=not (args.no_progress or args.quiet))
+    print(s["report_text"])
+    print(f"  {time.perf_counter() - t0:.1f} s; wrote {out}/summary.json, "
+          f"{', '.join(s.get('plots', []))} and a folder per point under {out}/points/")
+    return 0 if not s["failed_points"] else 3
 
 
 def _op_text(k: str, v: Any) -> str:

@@ -28,6 +28,7 @@ from cdasys.solver.store import atomic_path
 
 from .model import Model, load
 from .run import simulate_run, write_run
+from .study_bound import GENERATION_EFFICIENCY, bound_gaps, charged_bsfc, study_bound
 
 log = logging.getLogger("cdasys")
 
@@ -96,9 +97,14 @@ UNITS = {"torque_deviation": "N*m", "peak_to_peak": "N*m", "brake_torque_deviati
          "estimate_error_vs_pp": "1", "torque_deviation_reduction": "1",
          "peak_to_peak_reduction": "1", "mhsg_within_limits": "-",
          "setpoint_clipped_torque_share": "1", "setpoint_clipped_power_share": "1",
-         "output_at_torque_limit_share": "1", "output_at_power_limit_share": "1"}
+         "output_at_torque_limit_share": "1", "output_at_power_limit_share": "1",
+         "peak_to_peak_bound_reduction": "1", "target_beyond_limit_share": "1",
+         "lag_torque_deviation_reduction": "1", "lag_peak_to_peak_reduction": "1",
+         "lag_mhsg_average_power": "kW", "gap_to_bound": "1", "bound_gap_closed": "1",
+         "BSFC": "g/kWh", "BSFC_charged": "g/kWh", "electric_power_charged": "kW"}
 SCALE = {"mhsg_average_power": 1e-3, "motoring_power": 1e-3, "generating_power": 1e-3,
-         "net_electric_energy": 1e-3}
+         "net_electric_energy": 1e-3, "lag_mhsg_average_power": 1e-3,
+         "electric_power_charged": 1e-3}
 
 
 def _figure(k: str, v: Any) -> dict[str, Any]:
@@ -245,7 +251,13 @@ def run_mhsg_study(path: str | Path, out: Path, overrides: dict[str, Any] | None
         idx["torque_deviation_reduction"] = 1 - idx["torque_deviation"] / \
             base_idx["torque_deviation"]
         idx["peak_to_peak_reduction"] = 1 - idx["peak_to_peak"] / base_idx["peak_to_peak"]
+    eta_gen = float(spec.get("generation_efficiency", GENERATION_EFFICIENCY))
+    for meth, idx in runs.items():
+        idx.update(charged_bsfc(done[meth].summary.get("engine") or {}, idx, eta_gen))
     none = done["none"]
+    bound = study_bound(base, none.result, ctrl) if none.result is not None else None
+    if bound:
+        bound_gaps(runs, bound)
     summary = {
         "status": "completed",
         "provenance": {**(none.summary.get("provenance") or {}),
@@ -254,6 +266,7 @@ def run_mhsg_study(path: str | Path, out: Path, overrides: dict[str, Any] | None
         "operating_point": none.operating_point,
         "controllers": {m: {k: _figure(k, v) for k, v in idx.items()}
                         for m, idx in runs.items()},
+        **({"bound": {k: _figure(k, v) for k, v in bound.items()}} if bound else {}),
         "paper (section 4.5)": {"1000 rpm, 2 bar": {"torque_deviation_reduction": 0.98,
                                                     "peak_to_peak_reduction": 0.26,
                                                     "mhsg_average_power": 3.54},
@@ -269,7 +282,12 @@ def run_mhsg_study(path: str | Path, out: Path, overrides: dict[str, Any] | None
         "engine": {m: done[m].summary.get("engine") for m in runs},
         "timings": {m: done[m].summary.get("timings") for m in runs},
     }
-    text = study_table(runs)
+    text = study_table(runs, bound)
+    fuel = [f"{m} {i['BSFC']:.1f}" + (f" / {i['BSFC_charged']:.1f}" if m != "none" else "")
+            for m, i in runs.items() if "BSFC_charged" in i]
+    if fuel:
+        text += (f"\n  BSFC [g/kWh] (engine / with the MHSG's net electric energy charged at "
+                 f"a generation efficiency of {eta_gen:g}): " + ", ".join(fuel))
     # the accounts of each run's converged cycle: the whole account of the engine
     # without MHSG torque (the first run if there is none), the closures of every run
     acc = {m: {k: done[m].summary.get(k) for k in ("energy_closure",
@@ -308,9 +326,12 @@ def _pct(x: float | None) -> str:
     return f"{100 * x:7.1f}%" if x is not None else "      -"
 
 
-def study_table(runs: dict[str, dict[str, Any]]) -> str:
+def study_table(runs: dict[str, dict[str, Any]], bound: dict[str, Any] | None = None
+                ) -> str:
     """The table of the study. `clipped T/P`: share of the last cycle where the MHSG's
-    set-point is beyond its torque / power limit (and clipped by the machine)."""
+    set-point is beyond its torque / power limit (and clipped by the machine). With the
+    bound: its rows (zero lag; the machine's lag) and the limit-aware controller's share
+    of the paper controller's gap to it."""
     head = (f"  {'controller':16s} {'TD [N*m]':>10s} {'TD red.':>8s} {'PP [N*m]':>10s} "
             f"{'PP red.':>8s} {'P_avg [kW]':>11s} {'motor/gen [kW]':>15s} "
             f"{'clipped T/P':>12s}")
@@ -325,8 +346,27 @@ def study_table(runs: dict[str, dict[str, Any]]) -> str:
             f"{i['mhsg_average_power'] / 1e3:11.3f} "
             f"{i['motoring_power'] / 1e3:7.2f}/{i['generating_power'] / 1e3:6.2f} "
             f"{clip:>12s}")
+    if bound:
+        pp = f"{_pct(bound['peak_to_peak_bound_reduction']).strip()} PP bound"
+        lines.append(f"  {'bound, zero lag':16s} {bound['torque_deviation']:10.2f} "
+                     f"{_pct(bound['torque_deviation_reduction']):>8s} "
+                     f"{bound['peak_to_peak']:10.2f} {_pct(bound['peak_to_peak_reduction']):>8s}"
+                     f" {bound['mhsg_average_power'] / 1e3:11.3f}   ({pp})")
+        if "lag_torque_deviation_reduction" in bound:
+            lines.append(f"  {'bound, MHSG lag':16s} {'':10s} "
+                         f"{_pct(bound['lag_torque_deviation_reduction']):>8s} {'':10s} "
+                         f"{_pct(bound['lag_peak_to_peak_reduction']):>8s} "
+                         f"{bound['lag_mhsg_average_power'] / 1e3:11.3f}")
     lines.append("  clipped T/P: share of the last cycle with the MHSG set-point beyond its "
                  "torque / power limit")
+    if bound:
+        lines.append(f"  bound: the best TD of any MHSG torque within the limits, from the "
+                     f"engine torque without MHSG; the limits bind on "
+                     f"{100 * bound['target_beyond_limit_share']:.0f} % of the cycle")
+        la = runs.get("limit_aware") or {}
+        if "bound_gap_closed" in la:
+            lines.append(f"  limit-aware: {100 * la['bound_gap_closed']:.0f} % of the paper "
+                         f"controller's gap to the zero-lag bound closed")
     return "\n".join(lines)
 
 

@@ -20,15 +20,12 @@ the same table as an uninterrupted one.
 
 from __future__ import annotations
 
-import csv
 import hashlib
 import itertools
 import json
-import math
 import os
 import sys
 import time
-import traceback
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -38,14 +35,10 @@ from typing import Any
 
 from cdasys.components import units as U
 
+from .sweep_point import ENGINE_COLUMNS, INDEX_COLUMNS, run_point  # noqa: F401
 from .yamlio import LDict, NetlistError
 
-SWEEP_KEYS = {"description", "model", "grid", "set", "methods"}
-# the columns of the table per controller (from the study's indices)
-INDEX_COLUMNS = [("torque_deviation_reduction", "1"), ("peak_to_peak_reduction", "1"),
-                 ("mhsg_average_power", "kW"), ("torque_deviation", "N*m"),
-                 ("peak_to_peak", "N*m"), ("mhsg_within_limits", "-")]
-ENGINE_COLUMNS = [("BMEP", "bar"), ("BSFC", "g/kWh"), ("converged", "-")]
+SWEEP_KEYS = {"description", "model", "grid", "set", "methods", "reference"}
 
 
 @dataclass
@@ -59,6 +52,9 @@ class Sweep:
     common: dict[str, Any] = field(default_factory=dict)
     description: str = ""
     where: dict[str, str] = field(default_factory=dict)
+    #: a second model run at every point (e.g. normal mode for a CDA map): its BSFC,
+    #: and each controller's fuel benefit against it
+    reference: Path | None = None
 
     def points(self) -> list[dict[str, Any]]:
         """The grid points in order (the last axis fastest): {name: (value, unit)}."""
@@ -83,6 +79,7 @@ class Sweep:
         h = hashlib.sha256()
         h.update(json.dumps(self.common, sort_keys=True, default=str).encode())
         h.update(str(self.model).encode())
+        h.update(str(self.reference).encode())
         folder = self.model.parent
         for f in sorted(folder.rglob("*.yaml")):
             h.update(f.name.encode())
@@ -161,53 +158,15 @@ def load_sweep(path: str | Path) -> Sweep:
         wheres[k] = sets.where(k) if isinstance(sets, LDict) else f"{path}:?"
     if doc.get("methods"):
         common["__methods__"] = list(doc["methods"])
-    return Sweep(p, model, axes, common, str(doc.get("description") or ""), wheres)
-
-
-# -- one point ------------------------------------------------------------------------
-
-def run_point(model: str, overrides: dict[str, Any], folder: str) -> dict[str, Any]:
-    """Run one operating point (in a worker process): the model's MHSG study when it has
-    one, else a single run. Returns the row of the table; never raises (an error is a
-    row with `error`)."""
-    t0 = time.perf_counter()
-    ov = dict(overrides)
-    methods = ov.pop("__methods__", None)
-    try:
-        from .model import load
-        m = load(model, ov)
-        row: dict[str, Any] = {}
-        units: dict[str, str] = {}
-        if m.doc.get("study"):
-            from .study import run_mhsg_study
-            s = run_mhsg_study(model, Path(folder), ov, methods=methods, progress=False)
-            for meth, idx in s["controllers"].items():
-                for k, u in INDEX_COLUMNS:
-                    if k in idx:
-                        row[f"{meth}.{k}"] = idx[k]["value"]
-                        units[f"{meth}.{k}"] = u
-            eng = (s.get("engine") or {}).get("none") or {}
-        else:
-            from .run import write_run
-            res = m.simulate(progress=False)
-            write_run(m, res, Path(folder))
-            eng = res.summary.get("engine") or {}
-            if not eng:     # not an engine: the final value of each summary figure
-                for n, f in (res.summary.get("figures") or {}).items():
-                    row[f"{n}.final"] = f["final"]
-                    units[f"{n}.final"] = f["unit"]
-        for k, u in ENGINE_COLUMNS:
-            if k in eng:
-                row[f"engine.{k}"] = eng[k]["value"] if isinstance(eng[k], dict) else eng[k]
-                units[f"engine.{k}"] = u
-        return {"ok": True, "row": row, "units": units,
-                "wall_time": time.perf_counter() - t0}
-    except KeyboardInterrupt:
-        raise
-    except BaseException as exc:   # noqa: BLE001 - a failed point is a result, not a crash
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        return {"ok": False, "error": f"{type(exc).__name__}: {msg}",
-                "trace": traceback.format_exc(limit=6), "wall_time": time.perf_counter() - t0}
+    ref = None
+    if doc.get("reference") is not None:
+        if not isinstance(doc["reference"], str) or \
+                not (p.parent / doc["reference"]).exists():
+            raise NetlistError(f"reference model '{doc['reference']}' not found",
+                               doc.where("reference"),
+                               f"the path is relative to {p.parent}/")
+        ref = (p.parent / doc["reference"]).resolve()
+    return Sweep(p, model, axes, common, str(doc.get("description") or ""), wheres, ref)
 
 
 # -- the sweep --------------------------------------------------------------------------
@@ -296,9 +255,10 @@ def run_sweep(sweep: Sweep, out: Path, jobs: int = 0, scheduler: str | None = No
         if not res.get("ok"):
             log(f"\n  point {point_key(pt)} failed: {res.get('error')}")
 
-    def args(i: int) -> tuple[str, dict[str, Any], str]:
+    def args(i: int) -> tuple[str, dict[str, Any], str, str | None]:
         return (str(sweep.model), sweep.overrides(pts[i]),
-                str(out / "points" / point_key(pts[i])))
+                str(out / "points" / point_key(pts[i])),
+                str(sweep.reference) if sweep.reference else None)
 
     try:
         if todo and scheduler:
@@ -390,111 +350,4 @@ def _read_point(out: Path, pt: dict[str, Any]) -> dict[str, Any]:
         return {}
 
 
-def write_table(sweep: Sweep, out: Path) -> Path:
-    """sweep.csv: a row per grid point (in grid order), the point's coordinates, each
-    controller's indices, the engine's BMEP and BSFC, status and error."""
-    pts = sweep.points()
-    recs = [_read_point(out, pt) for pt in pts]
-    cols: list[str] = []
-    units: dict[str, str] = {}
-    for r in recs:
-        units.update(r.get("units") or {})
-        for k in (r.get("row") or {}):
-            if k not in cols:
-                cols.append(k)
-    head = [f"{n} [{u}]" for n, u, _ in sweep.axes] + \
-        [f"{c} [{units.get(c, '1')}]" for c in cols] + ["status", "error"]
-    path = out / "sweep.csv"
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(head)
-        for pt, r in zip(pts, recs):
-            row = r.get("row") or {}
-            status = "ok" if r.get("ok") else ("failed" if r else "missing")
-            w.writerow([repr(pt[n][0]) for n, _, _ in sweep.axes] +
-                       [_fmt(row.get(c)) for c in cols] + [status, r.get("error", "")])
-    return path
-
-
-def _fmt(v: Any) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, bool):
-        return str(v)
-    if isinstance(v, float):
-        return repr(v)
-    return str(v)
-
-
-def read_table(path: Path) -> list[dict[str, str]]:
-    with open(path) as fh:
-        return list(csv.DictReader(fh))
-
-
-MAPS = [("torque_deviation_reduction", "torque deviation reduction [%]", 100.0),
-        ("peak_to_peak_reduction", "peak-to-peak reduction [%]", 100.0),
-        ("mhsg_average_power", "MHSG average power [kW]", 1.0)]
-
-
-def write_maps(sweep: Sweep, out: Path) -> list[str]:
-    """The paper's Fig. 18: maps over the first two grid axes of the torque deviation
-    reduction, the peak-to-peak reduction and the MHSG average power, one panel per
-    controller (a line plot for a one-axis sweep)."""
-    import numpy as np
-
-    from cdasys.solver.plots import new_figure, save
-    pts = sweep.points()
-    recs = [_read_point(out, pt) for pt in pts]
-    meths = [m for m in ("paper", "limit_aware")
-             if any(f"{m}.torque_deviation_reduction" in (r.get("row") or {}) for r in recs)]
-    if not meths:
-        return []
-    files = []
-    ax_names = [a[0] for a in sweep.axes]
-    for key, label, scale in MAPS:
-        # outside pyplot: the user's matplotlib backend is never touched
-        fig, axs = new_figure((5.2 * len(meths), 4.2), 1, len(meths), squeeze=False)
-        vals_all = [(r.get("row") or {}).get(f"{m}.{key}") for m in meths for r in recs]
-        finite = [v * scale for v in vals_all if isinstance(v, (int, float))]
-        vmin, vmax = (min(finite), max(finite)) if finite else (0, 1)
-        for ax, m in zip(axs[0], meths):
-            z = np.array([(r.get("row") or {}).get(f"{m}.{key}", math.nan)
-                          if r.get("ok") else math.nan for r in recs], dtype=float) * scale
-            if len(sweep.axes) >= 2:
-                (n0, u0, v0), (n1, u1, v1) = sweep.axes[0], sweep.axes[1]
-                Z = z.reshape(len(v0), len(v1), -1)[:, :, 0].T
-                X, Y = np.meshgrid(v0, v1)
-                if len(v0) > 1 and len(v1) > 1 and np.isfinite(Z).sum() >= 4:
-                    # the same levels in every panel: the controllers compare by colour
-                    lv = np.linspace(vmin, vmax if vmax > vmin else vmin + 1.0, 13)
-                    cs = ax.contourf(X, Y, np.ma.masked_invalid(Z), levels=lv,
-                                     vmin=vmin, vmax=vmax, cmap="viridis", extend="both")
-                    fig.colorbar(cs, ax=ax, label=label)
-                else:
-                    sc = ax.scatter(X.ravel(), Y.ravel(), c=Z.ravel(), vmin=vmin, vmax=vmax,
-                                    cmap="viridis", s=80)
-                    fig.colorbar(sc, ax=ax, label=label)
-                for xi, yi, zi in zip(X.ravel(), Y.ravel(), Z.ravel()):
-                    # labels at the edges lean inwards, so that none is cut off
-                    ha = ("left" if xi == min(v0) else "right" if xi == max(v0)
-                          else "center")
-                    va = ("bottom" if yi == min(v1) else "top" if yi == max(v1)
-                          else "center")
-                    ax.annotate("x" if not np.isfinite(zi) else f"{zi:.0f}" if abs(zi) >= 10
-                                else f"{zi:.1f}", (xi, yi), ha=ha, va=va,
-                                fontsize=7, color="w")
-                ax.set(xlabel=f"{n0} [{u0}]", ylabel=f"{n1} [{u1}]")
-            else:
-                n0, u0, v0 = sweep.axes[0]
-                ax.plot(v0, z, "o-")
-                ax.set(xlabel=f"{n0} [{u0}]", ylabel=label)
-                ax.grid(alpha=0.3)
-            ax.set_title(f"{label.split(' [')[0]}: {m.replace('_', '-')} controller",
-                         fontsize=10)
-        import textwrap
-        title = f"{sweep.description or sweep.path.stem} ({', '.join(ax_names)})"
-        fig.suptitle("\n".join(textwrap.wrap(title, 60 * len(meths))), fontsize=9)
-        name = f"map_{key}.png"
-        save(fig, out / name, layout="tight")
-        files.append(name)
-    return files
+from .sweep_table import read_table, write_maps, write_table  # noqa: E402,F401

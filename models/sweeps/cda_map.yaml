@@ -6,3 +6,6 @@ model: ../cda.yaml
 grid:
   speed: "[1000, 1500, 2000, 2500, 3000] rpm"
   bmep: "[2, 3, 4, 5] bar"
+# normal mode (four cylinders) at every point: the fuel benefit of CDA with the MHSG
+# (its net electric energy charged at the study's generation efficiency)
+reference: ../normal.yaml
