@@ -208,7 +208,7 @@ def _run_sensitivity(args: argparse.Namespace, model: Any) -> int:
     if args.jobs is not None and args.jobs < 0:
         raise CliError("--jobs must be 0 (the available cores) or more")
     print(f"cdasys: {args.file} -> {out}/ (sensitivity study: {len(spec['assumptions'])} "
-          f"assumptions, {len(points(spec))} points, each an MHSG study of "
+          f"assumptions, {len(points(spec)) + spec['best_case']} points, each an MHSG study of "
           f"{', '.join(spec['methods'])})")
     t0 = time.perf_counter()
     s = run_sensitivity(args.file, out, _parse_sets(getattr(args, "set", None) or []),
@@ -217,6 +217,10 @@ def _run_sensitivity(args: argparse.Namespace, model: Any) -> int:
     print(s["report_text"])
     print(f"  {time.perf_counter() - t0:.1f} s; wrote {out}/summary.json, "
           f"{', '.join(s.get('plots', []))} and a folder per point under {out}/points/")
+    if s["status"] == "interrupted":
+        print("  interrupted: the finished points are kept; run the same command again "
+              "to compute the missing", file=sys.stderr)
+        return 130
     return 0 if not s["failed_points"] else 3
 
 

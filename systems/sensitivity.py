@@ -32,8 +32,10 @@ points missing or whose settings changed. summary.json:
                         swing (high - low, of each figure)
     ranking             the assumptions by |swing| of the limit-aware TD reduction
     joint               the corners (their ends and figures), the best corner per
-                        controller, and the corners whose TD reduction reaches `target`
-                        for a controller or the bound (`reaching_target`)
+                        controller, `best_case` (every assumption at the end that raises
+                        the limit-aware TD reduction, one more point; study: best_case:
+                        false leaves it out) and the points whose TD reduction reaches
+                        `target` for a controller or the bound (`reaching_target`)
 """
 
 from __future__ import annotations
@@ -61,7 +63,10 @@ ENDS = ("low", "high")
 
 
 def _where(d: Any, k: str, fallback: str) -> str:
-    return d.where(k) if isinstance(d, LDict) else fallback
+    """file:line of entry k (merged entries keep their file: overlay.where_of)."""
+    from .overlay import where_of
+    w = where_of(d, k) if isinstance(d, LDict) else "?"
+    return fallback if w.startswith("?") else w
 
 
 def parse_spec(model: Any, path: str | Path) -> dict[str, Any]:
@@ -102,7 +107,8 @@ def parse_spec(model: Any, path: str | Path) -> dict[str, Any]:
                            "corners", _where(spec, "joint", where), "list at most 6")
     return {"assumptions": out, "joint": [str(j) for j in joint],
             "methods": list(spec.get("methods", ["none", "paper", "limit_aware"])),
-            "target": float(spec.get("target", 0.98))}
+            "target": float(spec.get("target", 0.98)),
+            "best_case": bool(spec.get("best_case", True))}
 
 
 def points(spec: dict[str, Any]) -> list[tuple[str, dict[str, Any], dict[str, str]]]:
@@ -141,6 +147,22 @@ def _label(ov: dict[str, Any]) -> str:
     return ", ".join(f"{k} = {v.value if isinstance(v, At) else v}" for k, v in ov.items())
 
 
+RANKED = ("limit_aware.torque_deviation_reduction", "paper.torque_deviation_reduction",
+          "bound.torque_deviation_reduction")
+
+
+def best_ends(spec: dict[str, Any], rows: dict[str, dict[str, Any]]) -> dict[str, str]:
+    """Each assumption's end with the higher TD reduction (of the first of RANKED that
+    both ends have; assumptions that move it by less than 0.1 point stay at baseline)."""
+    out = {}
+    for n in spec["assumptions"]:
+        lo, hi = _figs(rows.get(f"{n}-low", {})), _figs(rows.get(f"{n}-high", {}))
+        f = next((f for f in RANKED if f in lo and f in hi), None)
+        if f is not None and abs(hi[f] - lo[f]) >= 1e-3:
+            out[n] = "high" if hi[f] > lo[f] else "low"
+    return out
+
+
 def run_sensitivity(path: str | Path, out: Path, overrides: dict[str, Any] | None = None,
                     jobs: int | None = None, progress: bool = True) -> dict[str, Any]:
     """Run every point still missing (in parallel), write summary.json and the tornado
@@ -163,18 +185,22 @@ def run_sensitivity(path: str | Path, out: Path, overrides: dict[str, Any] | Non
             ov.update(a[e])
         load(path, ov)
     keys = {k: _settings(base, {**common, **ov}, spec["methods"]) for k, ov, _ in pts}
-    todo = []
-    for i, (k, _, _) in enumerate(pts):
+
+    def read(k: str) -> dict[str, Any]:
         try:
-            old = json.loads((out / "points" / f"{k}.json").read_text())
+            return json.loads((out / "points" / f"{k}.json").read_text())
         except (OSError, ValueError):
-            old = {}
-        if not (old.get("ok") and old.get("settings") == keys[k]):
-            todo.append(i)
+            return {}
+
+    def missing(i: int) -> bool:
+        old = read(pts[i][0])
+        return not (old.get("ok") and old.get("settings") == keys[pts[i][0]])
+    todo = [i for i in range(len(pts)) if missing(i)]
     n = min(int(jobs) if jobs else available_cores(), max(len(todo), 1))
-    log.info("sensitivity: %d points (%d assumptions x 2 ends, %d joint corners), %d to "
-             "run on %d processes", len(pts), len(spec["assumptions"]),
-             len(pts) - 1 - 2 * len(spec["assumptions"]), len(todo), n)
+    print(f"  {len(pts)} points ({len(spec['assumptions'])} assumptions x 2 ends, "
+          f"{len(pts) - 1 - 2 * len(spec['assumptions'])} joint corners, the baseline), "
+          f"{len(pts) - len(todo)} done before, {len(todo)} to run on {n} local processes",
+          flush=True)
     prog = Progress(len(pts), len(pts) - len(todo), progress)
 
     def args(i: int) -> tuple[str, dict[str, Any], str]:
@@ -190,19 +216,37 @@ def run_sensitivity(path: str | Path, out: Path, overrides: dict[str, Any] | Non
         prog.tick(bool(res.get("ok")))
         if not res.get("ok"):
             log.warning("sensitivity: point %s failed: %s", k, res.get("error"))
+    best_alias: str | None = None
+    interrupted = False
     try:
         if todo:
             _run_local(n, todo, args, finished)
+        if spec["best_case"]:
+            # every assumption at the end that raises the ranking figure, together
+            ends = best_ends(spec, {k: read(k) for k, _, _ in pts})
+            same = next((k for k, _, e in pts if e == ends), None)
+            if same is not None:            # an end or a corner already is the best case
+                best_alias = same
+            else:
+                ov = {}
+                for a, e in ends.items():
+                    ov.update(spec["assumptions"][a][e])
+                pts.append(("best_case", ov, ends))
+                keys["best_case"] = _settings(base, {**common, **ov}, spec["methods"])
+                prog.total += 1
+                if missing(len(pts) - 1):
+                    _run_local(1, [len(pts) - 1], args, finished)
+    except KeyboardInterrupt:
+        interrupted = True          # the finished points are kept; a second run resumes
     finally:
         prog.close()
-    rows = {}
-    for k, _, _ in pts:
-        try:
-            r = json.loads((out / "points" / f"{k}.json").read_text())
-        except (OSError, ValueError):
-            r = {}
-        rows[k] = r
+    rows = {k: read(k) for k, _, _ in pts}
+    if best_alias is not None:
+        pts.append(("best_case", {}, next(e for k, _, e in pts if k == best_alias)))
+        rows["best_case"] = rows[best_alias]
     summary = summarise(spec, pts, rows, str(path))
+    if interrupted:
+        summary["status"] = "interrupted"
     from .sensitivity_plots import tornado_plots
     summary["plots"] = tornado_plots(summary, out)
     summary["files"] = summary["plots"] + ["summary.json"]
@@ -256,6 +300,9 @@ def summarise(spec: dict[str, Any], pts: list[tuple[str, dict[str, Any], dict[st
             if v is not None and v >= target:
                 reach.append({"point": k, "ends": e, "by": m, "value": v})
     joint["reaching_target"] = reach
+    bc = next(((k, e) for k, _, e in pts if k == "best_case"), None)
+    if bc is not None:
+        joint["best_case"] = {"ends": bc[1], "figures": _figs(rows.get("best_case", {}))}
     return {"status": "completed" if not failed else "incomplete",
             "model": model, "methods": spec["methods"], "target": target,
             "failed_points": failed, "baseline": base, "assumptions": ass,
@@ -291,6 +338,10 @@ def sensitivity_table(s: dict[str, Any]) -> str:
             ends = ", ".join(f"{k} {v}" for k, v in bst["ends"].items())
             lines.append(f"  best corner of the joint box for {m}: "
                          f"{100 * bst['torque_deviation_reduction']:.1f} % ({ends})")
+    if j.get("best_case"):
+        f = j["best_case"]["figures"]
+        lines.append("  best case (every assumption at its better end): " + ", ".join(
+            f"{lab} {pct(f, m).strip()} %" for m, lab in cols))
     reach = [r for r in j.get("reaching_target", []) if r["by"] != "bound"]
     lines.append(f"  points where a controller reaches {100 * s['target']:.0f} %: " +
                  (", ".join(f"{r['point']} ({r['by']} {100 * r['value']:.1f} %)"

@@ -34,17 +34,19 @@ def _tornado(s: dict[str, Any], index: str, label: str, scale: float, out: Path,
         b = base[f] * scale
         for y, n in enumerate(names):
             a = s["assumptions"][n]
-            for end, col in (("at_low", LOW), ("at_high", HIGH)):
+            # the two ends side by side (low above, high below): both stay visible
+            # when they fall on the same side of the baseline
+            for end, col, dy in (("at_low", LOW, 0.19), ("at_high", HIGH, -0.19)):
                 v = a[end].get(f)
                 if v is None:
                     continue
                 v *= scale
-                ax.barh(y, v - b, left=b, color=col, height=0.7,
+                ax.barh(y + dy, v - b, left=b, color=col, height=0.38,
                         label={"at_low": "low end", "at_high": "high end"}[end]
                         if y == 0 else None)
-                ax.annotate(f"{v:.0f}" if abs(v) >= 10 else f"{v:.1f}", (v, y),
-                            xytext=(3 if v >= b else -3, 0), textcoords="offset points",
-                            ha="left" if v >= b else "right", va="center", fontsize=7)
+                ax.annotate(f"{v:.1f}", (v, y + dy), xytext=(3 if v >= b else -3, 0),
+                            textcoords="offset points", ha="left" if v >= b else "right",
+                            va="center", fontsize=6.5)
         ax.axvline(b, color="k", lw=0.8)
         ax.set_yticks(range(len(names)))
         ax.set_yticklabels([n.replace("_", " ") for n in names], fontsize=8)

@@ -175,13 +175,50 @@ def test_1000_rpm_paper_controller(cda_study):
           f"PP {c['peak_to_peak_reduction']:.1%}, {c['mhsg_average_power']:.2f} kW")
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "issue 5 acceptance 4 is not met: our engine's CDA torque pulse needs about 15 kW of "
-    "MHSG power at its peak at 1000 rpm (10 kW allows 35.8 N m at the MHSG shaft, the "
-    "desired profile peaks at about 55 N m); the reduction reached is ~60 %"))
-def test_1000_rpm_reduction_reaches_95_percent(cda_study):
+def test_the_controllers_against_the_bound(cda_study):
+    """1000 rpm, 2 bar: what is known about the paper's 98 % (issue 16). The bound of any
+    MHSG torque within +-100 N m / +-10 kW (components/mhsg/bound.py, computed on the
+    engine torque without MHSG) is below 95 %: the general target exceeds the limit on
+    more than 5 % of the cycle, so no controller reaches the paper's figure on this
+    engine at this point. No controller beats the zero-lag bound (beyond the 3 % by which
+    the engine's own torque changes once the MHSG smooths its speed); the limit-aware
+    one gets within 5 points of the bound through the MHSG's 3 ms lag, which is what
+    keeps it from the zero-lag bound; the paper's controller stays below it."""
     s, _, _ = cda_study
-    assert _ctrl(s, "paper")["torque_deviation_reduction"] >= 0.95
+    b = {k: v["value"] for k, v in s["bound"].items()}
+    pa, la = _ctrl(s, "paper"), _ctrl(s, "limit_aware")
+    assert b["target_beyond_limit_share"] > 0.05
+    assert b["torque_deviation_reduction"] < 0.95
+    for c in (pa, la):
+        assert c["torque_deviation_reduction"] <= b["torque_deviation_reduction"] + 0.03
+        assert c["gap_to_bound"] == pytest.approx(
+            b["torque_deviation_reduction"] - c["torque_deviation_reduction"], abs=1e-12)
+    lag = b["lag_torque_deviation_reduction"]
+    assert lag < b["torque_deviation_reduction"]
+    assert abs(la["torque_deviation_reduction"] - lag) < 0.05
+    assert pa["torque_deviation_reduction"] < la["torque_deviation_reduction"]
+    assert 0 < la["bound_gap_closed"] < 1
+    assert b["peak_to_peak_reduction"] <= b["peak_to_peak_bound_reduction"] + 1e-9
+    print(f"1000 rpm bound: TD {b['torque_deviation_reduction']:.1%} (lag {lag:.1%}), "
+          f"limits bind on {b['target_beyond_limit_share']:.1%}; limit-aware closes "
+          f"{la['bound_gap_closed']:.0%} of the paper's gap")
+
+
+def test_the_fuel_figures_of_the_study(cda_study):
+    """BSFC with the MHSG's net electric energy charged (at the study's generation
+    efficiency, 0.8): the same as the engine's without MHSG torque; higher with a
+    controller, by the electric energy drawn per cycle / 0.8 against the brake work."""
+    s, _, _ = cda_study
+    none = _ctrl(s, "none")
+    assert none["BSFC_charged"] == pytest.approx(none["BSFC"], rel=1e-12)
+    for m in ("paper", "limit_aware"):
+        c = _ctrl(s, m)
+        e = s["engine"][m]
+        W_b = 4 * math.pi * e["brake_torque"]["value"]
+        E = c["net_electric_energy"] * 1e3
+        assert E > 0                           # the machine's losses, from the battery
+        assert c["BSFC_charged"] == pytest.approx(c["BSFC"] * W_b / (W_b - E / 0.8),
+                                                  rel=1e-9)
 
 
 def test_3000_rpm_limit_aware_beats_the_paper(tmp_path, cli):

@@ -19,8 +19,9 @@ u = (firing_mean(T) - T) / r (TD = 0). A controller with lag cannot beat it; the
 
 Lag bound. The same problem for the first-order MHSG (time constant tau; its dead time is
 compensated exactly in a periodic steady state by reading the profile ahead), y = G u,
-solved by the limit-aware controller's `LimitAwareQP` on the full grid: what a controller
-that knows T exactly and cancels nothing of the lag could reach.
+solved by the limit-aware controller's `LimitAwareQP` on blocks of 4 samples (2 deg),
+as that controller does: what a controller that knows T exactly could reach through the
+machine's lag (weight 1e-9 instead of the controller's 1e-4).
 
 PP bound. The least peak-to-peak of T + r u over |u| <= L has a closed form: a band
 [m, M] is reachable iff every [T_i - r L_i, T_i + r L_i] meets it, so
@@ -83,11 +84,12 @@ def zero_lag_profile(T: np.ndarray, L: np.ndarray, ratio: float, n_cyl: int = 4,
 def lag_profile(T: np.ndarray, L: np.ndarray, ratio: float, a: float, n_cyl: int = 4,
                 weight: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
     """The set-point u and the MHSG response y = G u of the lag bound (module docstring)
-    for the lag factor a = exp(-dt / tau) of one sample dt."""
+    for the lag factor a = exp(-dt / tau) of one sample dt of the grid of T (a length
+    that `LimitAwareQP` takes: a multiple of n_cyl with at least 3 per interval)."""
     from .controller import LimitAwareQP, lag_response
-    T, L = _grid(T, L, n_cyl)
     qp = LimitAwareQP(len(T), n_cyl)
-    u, _ = qp.solve(T, L, a, float(ratio), float(weight))
+    u, _ = qp.solve(np.asarray(T, dtype=float), np.asarray(L, dtype=float), a,
+                    float(ratio), float(weight))
     return u, lag_response(u, a)
 
 
@@ -124,9 +126,13 @@ def bounds(T: np.ndarray, L: np.ndarray, w_m: np.ndarray, ratio: float, n_cyl: i
         "mhsg_average_power": float(np.mean(np.abs(u * wg))),
         "target_beyond_limit_share": float(np.mean(np.abs(target) > Lg * (1 + 1e-9))),
     }
-    if tau is not None and period is not None and tau > 0:
-        a = math.exp(-period / len(Tg) / tau)
-        _, y = lag_profile(Tg, Lg, ratio, a, n_cyl)
+    if tau is not None and period is not None and tau > 0 and len(Tg) % (4 * n_cyl) == 0:
+        # on blocks of 4 samples (2 deg on the 0.5 deg grid), as the limit-aware
+        # controller: block means of T, block minima of L (its QP's size and conditioning)
+        Tc, Lc = Tg.reshape(-1, 4).mean(axis=1), Lg.reshape(-1, 4).min(axis=1)
+        a = math.exp(-period / len(Tc) / tau)
+        _, yc = lag_profile(Tc, Lc, ratio, a, n_cyl)
+        y = np.interp(np.arange(len(Tg)), np.arange(len(Tc)) * 4 + 1.5, yc, period=len(Tg))
         tot = Tg + ratio * y
         out["lag_torque_deviation_reduction"] = 1 - torque_deviation(tot, n_cyl) / td0
         out["lag_peak_to_peak_reduction"] = 1 - peak_to_peak(tot) / pp0
