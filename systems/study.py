@@ -255,7 +255,11 @@ def run_mhsg_study(path: str | Path, out: Path, overrides: dict[str, Any] | None
     for meth, idx in runs.items():
         idx.update(charged_bsfc(done[meth].summary.get("engine") or {}, idx, eta_gen))
     none = done["none"]
-    bound = study_bound(base, none.result, ctrl) if none.result is not None else None
+    bound = None
+    try:
+        bound = study_bound(base, none.result, ctrl) if none.result is not None else None
+    except (KeyError, ValueError) as exc:    # a netlist without the signals it needs
+        log.warning("study: no bound (%s)", exc)
     if bound:
         bound_gaps(runs, bound)
     summary = {
