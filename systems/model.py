@@ -186,7 +186,9 @@ class Model:
             if not exp.internal_outputs:      # (a second call: exp.outputs has them)
                 exp.internal_outputs = [n for n in account_outputs(self) if not any(
                     fnmatch.fnmatchcase(n, p) for p in asked)]
-        return Simulator(comp, exp)
+        sim = Simulator(comp, exp)
+        _check_memory(exp, len(sim.selected) + len(exp.internal_outputs), str(self.path))
+        return sim
 
     def simulate(self, **settings: Any) -> Result:
         """Run the experiment (settings as in the netlist's experiment:, with units)."""
@@ -235,6 +237,44 @@ class Model:
 
     def graph_copy(self) -> nx.MultiGraph:
         return self.graph.copy()
+
+
+def memory_budget() -> float:
+    """Bytes the stored signals of a run may take: a quarter of this machine's memory
+    (writing the results copies them)."""
+    import os
+    try:
+        return 0.25 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return 4e9
+
+
+def _check_memory(exp: Any, n_signals: int, where: str) -> None:
+    """Refuse, before integrating, a run whose signals would not fit in memory (kept
+    for the whole run, float64): a one-line error with the fix, not a process the
+    system kills with nothing written."""
+    import math
+    wheres: dict[str, str] = getattr(exp, "wheres", {})
+    cycles = getattr(exp, "cycles", None)
+    if exp.domain == "crank":
+        step = exp.output_angle or math.radians(1.0)
+        span = cycles * 4 * math.pi if cycles is not None else (exp.stop_angle or 0.0)
+        points = span / step
+    elif exp.output_interval:
+        points = ((exp.stop_time or 0.0) - exp.start_time) / exp.output_interval
+    else:
+        return
+    need = points * max(n_signals, 1) * 8.0
+    budget = memory_budget()
+    if need > budget:
+        at = next((wheres[k] for k in ("outputs", "cycles", "output_angle", "stop_time",
+                                       "output_interval") if k in wheres), f"{where}:1")
+        raise NetlistError(
+            f"experiment: {n_signals} signals x {points:.3g} samples would keep "
+            f"{need / 1e9:.1f} GB in memory, more than the {budget / 1e9:.1f} GB a run may "
+            "take here (a quarter of the memory)", at,
+            "ask for fewer signals (experiment.outputs: [...]), fewer cycles or a larger "
+            "output step")
 
 
 def load(path: str | Path, overrides: dict[str, Any] | None = None, *,

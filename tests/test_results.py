@@ -195,7 +195,10 @@ def _start(args: list[str], cwd: Path) -> subprocess.Popen:
 
 def test_piped_run_shows_phases_and_progress_and_ctrl_c_is_an_interrupt(netlist,
                                                                          tmp_path):
-    f = cycle_model(netlist, 5000)
+    # the signals the test reads (the default, every variable, is the 1440 values of the
+    # recorded table besides: 14 GB of samples for the 600 cycles a second computes)
+    f = netlist("cycle.yaml", CYCLE.replace("CYCLES", "5000").replace(
+        "output_angle: 0.5 deg}", "output_angle: 0.5 deg, outputs: [play.y, wave.y]}"))
     proc = _start(["run", str(f), "--out", str(tmp_path / "r")], tmp_path)
     seen: list[str] = []
     t0 = time.monotonic()
@@ -216,6 +219,26 @@ def test_piped_run_shows_phases_and_progress_and_ctrl_c_is_an_interrupt(netlist,
     assert s["status"] == "interrupted"
     r = open_result(tmp_path / "r")
     assert r.angle[-1] >= 2 * np.pi * (1 - 1e-9)      # the cycles done are kept
+
+
+def test_a_run_whose_signals_would_not_fit_in_memory_is_refused(netlist, tmp_path,
+                                                                 monkeypatch, capsys):
+    """5000 cycles of every variable of the cycle model (1452 signals, 7.2 million
+    samples: 84 GB) against a budget of 1 GB: a one-line error with the line and the
+    fix before anything runs, exit 2, not a process the system kills with nothing
+    written; with the signals asked for it runs."""
+    from cdasys import cli
+    from cdasys.systems import model as model_mod
+    monkeypatch.setattr(model_mod, "memory_budget", lambda: 1e9)
+    f = netlist("big.yaml", CYCLE.replace("CYCLES", "5000"))
+    assert cli.main(["run", str(f), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "big.yaml:" in err and "GB" in err
+    assert "experiment.outputs" in err
+    f = netlist("small.yaml", CYCLE.replace("CYCLES", "3").replace(
+        "output_angle: 0.5 deg}", "output_angle: 0.5 deg, outputs: [play.y]}"))
+    assert cli.main(["-q", "run", str(f), "--out", str(tmp_path / "s"),
+                     "--no-progress"]) == 0
 
 
 def test_interrupt_while_writing_leaves_no_truncated_file(tmp_path, monkeypatch):
