@@ -21,7 +21,7 @@ LOW, HIGH = "#4c72b0", "#dd8452"
 
 
 def _tornado(s: dict[str, Any], index: str, label: str, scale: float, out: Path,
-             name: str, panels: list[tuple[str, str]]) -> str | None:
+             name: str, panels: list[tuple[str, str]], fmt: str = "{:.1f}") -> str | None:
     base = s["baseline"]
     panels = [(m, t) for m, t in panels if f"{m}.{index}" in base]
     if not panels:
@@ -44,13 +44,13 @@ def _tornado(s: dict[str, Any], index: str, label: str, scale: float, out: Path,
                 ax.barh(y + dy, v - b, left=b, color=col, height=0.38,
                         label={"at_low": "low end", "at_high": "high end"}[end]
                         if y == 0 else None)
-                ax.annotate(f"{v:.1f}", (v, y + dy), xytext=(3 if v >= b else -3, 0),
+                ax.annotate(fmt.format(v), (v, y + dy), xytext=(3 if v >= b else -3, 0),
                             textcoords="offset points", ha="left" if v >= b else "right",
                             va="center", fontsize=6.5)
         ax.axvline(b, color="k", lw=0.8)
         ax.set_yticks(range(len(names)))
         ax.set_yticklabels([n.replace("_", " ") for n in names], fontsize=8)
-        ax.set_title(f"{title} (baseline {b:.1f})", fontsize=9)
+        ax.set_title(f"{title} (baseline {fmt.format(b)})", fontsize=9)
         ax.set_xlabel(label, fontsize=8)
         ax.grid(axis="x", alpha=0.3)
         lo, hi = ax.get_xlim()
@@ -67,5 +67,5 @@ def tornado_plots(s: dict[str, Any], out: Path) -> list[str]:
     files = [_tornado(s, "torque_deviation_reduction", "TD reduction [%]", 100.0, out,
                       "tornado_torque_deviation.png", PANELS),
              _tornado(s, "mhsg_average_power", "MHSG average power [kW]", 1.0, out,
-                      "tornado_power.png", PANELS[:2])]
+                      "tornado_power.png", PANELS[:2], "{:.2f}")]
     return [f for f in files if f]
