@@ -44,6 +44,7 @@ import hashlib
 import itertools
 import json
 import logging
+import re
 from pathlib import Path
 from typing import Any
 
@@ -81,6 +82,9 @@ def parse_spec(model: Any, path: str | Path) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name, a in ass.items():
         w = _where(ass, name, where)
+        if not re.fullmatch(r"[A-Za-z0-9_]+", str(name)):
+            raise NetlistError(f"assumption name '{str(name)[:40]}' is not a plain name", w,
+                               "use letters, digits and _ (it names the point's folder)")
         if not isinstance(a, dict):
             raise NetlistError(f"assumption {name} is not a mapping", w,
                                "give description, source, low: {...} and high: {...}")
@@ -105,10 +109,18 @@ def parse_spec(model: Any, path: str | Path) -> dict[str, Any]:
     if len(joint) > 6:
         raise NetlistError(f"study.joint has {len(joint)} assumptions: 2^{len(joint)} "
                            "corners", _where(spec, "joint", where), "list at most 6")
-    return {"assumptions": out, "joint": [str(j) for j in joint],
-            "methods": list(spec.get("methods", ["none", "paper", "limit_aware"])),
-            "target": float(spec.get("target", 0.98)),
-            "best_case": bool(spec.get("best_case", True))}
+    methods = spec.get("methods", ["none", "paper", "limit_aware"])
+    if not isinstance(methods, list) or not all(isinstance(m, str) for m in methods):
+        raise NetlistError("study.methods must be a list of controller methods",
+                           _where(spec, "methods", where), "e.g. [none, paper, limit_aware]")
+    target = spec.get("target", 0.98)
+    if isinstance(target, bool) or not isinstance(target, (int, float)) or \
+            not 0 < target <= 1:
+        raise NetlistError(f"study.target must be a TD reduction in (0, 1], not "
+                           f"{str(target)[:40]!r}", _where(spec, "target", where),
+                           "e.g. target: 0.98")
+    return {"assumptions": out, "joint": [str(j) for j in joint], "methods": methods,
+            "target": float(target), "best_case": bool(spec.get("best_case", True))}
 
 
 def points(spec: dict[str, Any]) -> list[tuple[str, dict[str, Any], dict[str, str]]]:

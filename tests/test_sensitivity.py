@@ -60,12 +60,15 @@ def test_sensitivity_study_of_the_three_way_leak(tmp_path, cli):
     assert "3 done before, 0 to run" in p2.stdout
 
 
-@pytest.mark.parametrize("edit, msg", [
-    ("      high: {three_way.A_leak: 8 mm^2}\n", "has no high: overrides"),
-    ("  joint: []\n", "unknown assumptions"),
+@pytest.mark.parametrize("edit, new, msg", [
+    ("      high: {three_way.A_leak: 8 mm^2}\n", "", "has no high: overrides"),
+    ("  joint: []\n", "  joint: [nothing]\n", "unknown assumptions"),
+    ("  target: 0.98\n", "  target: 98 %\n", "study.target"),
+    ("    twv_leak:\n", "    twv/leak:\n", "not a plain name"),
 ])
-def test_bad_sensitivity_section_is_one_line(tmp_path, cli, edit, msg):
-    text = SMALL.replace(edit, "" if "high" in edit else "  joint: [nothing]\n")
+def test_bad_sensitivity_section_is_one_line(tmp_path, cli, edit, new, msg):
+    assert edit in SMALL
+    text = SMALL.replace(edit, new)
     f = tmp_path / "bad.yaml"
     f.write_text(text)
     p = cli("run", str(f), "--out", str(tmp_path / "o"))
