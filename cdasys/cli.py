@@ -667,6 +667,21 @@ def setup_logging(verbose: int, quiet: bool) -> None:
             pass
 
 
+def _interrupt_in_finalizer(unraisable: Any) -> None:
+    """sys.unraisablehook: a Ctrl-C that lands in an object's __del__ (a pipe of a
+    process pool being collected) cannot be raised there, and Python would print it
+    with a traceback and lose it. It is given back to the main thread instead
+    (`_thread.interrupt_main`, as if the signal came again, from a short-lived thread:
+    raised in the main thread once this hook has returned, at its next safe point);
+    anything else goes to the default hook."""
+    if unraisable.exc_type is KeyboardInterrupt:
+        import _thread
+        import threading
+        threading.Timer(0.001, _thread.interrupt_main).start()
+        return
+    sys.__unraisablehook__(unraisable)
+
+
 def main(argv: list[str] | None = None) -> int:
     from cdasys.components.base import ComponentError
     from cdasys.solver.flatten import CompileError
@@ -678,6 +693,7 @@ def main(argv: list[str] | None = None) -> int:
     args.verbose_level = max(getattr(args, "log_verbose", 0),
                              1 if getattr(args, "verbose", False) is True else 0)
     setup_logging(getattr(args, "log_verbose", 0), getattr(args, "quiet", False))
+    sys.unraisablehook = _interrupt_in_finalizer
     if not getattr(args, "fn", None):
         parser.print_help()
         return 2

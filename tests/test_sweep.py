@@ -185,3 +185,27 @@ def test_workers_stop_their_tasks_on_an_error():
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                        timeout=60, cwd=ROOT)
     assert p.returncode == 0 and "failed as expected" in p.stdout, p.stderr
+
+
+def test_ctrl_c_that_lands_in_a_finalizer_is_not_lost():
+    """A Ctrl-C raised inside an object's __del__ (a process pool's pipe being
+    collected) cannot propagate there: Python printed it with a traceback and lost it
+    (seen once in the interrupted-sweep test). The command's hook gives it back to the
+    main thread: it is raised at the next safe point, and nothing is printed."""
+    code = ("import sys, time\n"
+            "from cdasys import cli\n"
+            "sys.unraisablehook = cli._interrupt_in_finalizer\n"
+            "class X:\n"
+            "    def __del__(self):\n"
+            "        raise KeyboardInterrupt\n"
+            "try:\n"
+            "    X()\n"
+            "    for _ in range(2000):\n"
+            "        time.sleep(0.001)\n"
+            "    print('lost')\n"
+            "except KeyboardInterrupt:\n"
+            "    print('raised')\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=60)
+    assert p.stdout.strip() == "raised", (p.stdout, p.stderr)
+    assert "Traceback" not in p.stderr
