@@ -83,3 +83,34 @@ def test_a_wrong_unit_in_an_assumption_names_the_line(tmp_path, cli):
     p = cli("run", str(f), "--out", str(tmp_path / "o"))
     assert p.returncode == 2
     assert p.stderr.count("\n") == 1 and "unit.yaml:" in p.stderr and "A_leak" in p.stderr
+
+
+def test_best_case_and_joint_summary_from_rows():
+    """From the rows of the points: each assumption's better end (by the limit-aware TD
+    reduction, an assumption that moves it by less than 0.1 point stays at baseline),
+    the swing, the ranking by |swing|, the best corner and the points that reach the
+    target."""
+    from cdasys.systems.sensitivity import best_ends, points, summarise
+    spec = {"assumptions": {n: {"description": n, "source": "s", "low": {f"{n}.x": 1},
+                                "high": {f"{n}.x": 2}} for n in ("a", "b", "c")},
+            "joint": ["a", "b"], "methods": ["none", "limit_aware"], "target": 0.9,
+            "best_case": True}
+    la = "limit_aware.torque_deviation_reduction"
+
+    def row(v: float) -> dict:
+        return {"ok": True, "row": {la: v, "bound.torque_deviation_reduction": v + 0.05}}
+    rows = {"baseline": row(0.70), "a-low": row(0.60), "a-high": row(0.80),
+            "b-low": row(0.75), "b-high": row(0.72), "c-low": row(0.7002),
+            "c-high": row(0.7001), "joint-a_low-b_low": row(0.65),
+            "joint-a_low-b_high": row(0.62), "joint-a_high-b_low": row(0.88),
+            "joint-a_high-b_high": row(0.83)}
+    assert best_ends(spec, rows) == {"a": "high", "b": "low"}
+    pts = points(spec)
+    assert [k for k, _, _ in pts][:3] == ["baseline", "a-low", "a-high"] and len(pts) == 11
+    s = summarise(spec, pts, rows, "m.yaml")
+    assert s["ranking"] == ["a", "b", "c"]
+    assert s["assumptions"]["a"]["swing"][la] == pytest.approx(0.20)
+    assert s["joint"]["best"]["limit_aware"]["ends"] == {"a": "high", "b": "low"}
+    reach = {(r["point"], r["by"]) for r in s["joint"]["reaching_target"]}
+    assert reach == {("joint-a_high-b_low", "bound")}
+    assert s["status"] == "completed" and s["failed_points"] == []

@@ -209,3 +209,29 @@ def test_ctrl_c_that_lands_in_a_finalizer_is_not_lost():
                        timeout=60)
     assert p.stdout.strip() == "raised", (p.stdout, p.stderr)
     assert "Traceback" not in p.stderr
+
+
+@pytest.mark.xdist_group("engine_runs")
+def test_sweep_with_a_reference_model_gives_the_fuel_benefit(tmp_path, cli):
+    """A CDA point with normal mode as the sweep's reference: the reference runs at the
+    same point (its own run folder), and the fuel benefit of CDA is 1 - BSFC_charged /
+    BSFC of normal mode. At 1000 rpm, 2 bar it is positive: two cylinders at twice the
+    load breathe through a wider throttle, with less pumping work (what CDA is for)."""
+    f = tmp_path / "ref.yaml"
+    f.write_text(f"model: {ROOT / 'models/cda.yaml'}\n"
+                 f"reference: {ROOT / 'models/normal.yaml'}\n"
+                 "grid: {speed: '[1000] rpm'}\nmethods: [none]\n")
+    out = tmp_path / "out"
+    p = cli("sweep", str(f), "--out", str(out), "--no-progress")
+    assert p.returncode == 0, p.stderr[-2000:]
+    (row,) = _table(out)
+    assert row["status"] == "ok"
+    b_ref, b_cda = float(row["reference.BSFC [g/kWh]"]), float(row["none.BSFC [g/kWh]"])
+    assert float(row["none.fuel_benefit [1]"]) == pytest.approx(
+        1 - float(row["none.BSFC_charged [g/kWh]"]) / b_ref, rel=1e-9)
+    assert b_cda < b_ref
+    assert (out / "points" / "speed=1000rpm" / "reference" / "summary.json").exists()
+    f.write_text(f"model: {ROOT / 'models/cda.yaml'}\nreference: nowhere.yaml\n"
+                 "grid: {speed: '[1000] rpm'}\n")
+    p = cli("sweep", str(f), "--out", str(tmp_path / "o2"))
+    assert p.returncode == 2 and "ref.yaml:2" in p.stderr and "not found" in p.stderr
