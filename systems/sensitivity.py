@@ -123,36 +123,45 @@ def parse_spec(model: Any, path: str | Path) -> dict[str, Any]:
             "target": float(target), "best_case": bool(spec.get("best_case", True))}
 
 
+def overrides_of(spec: dict[str, Any], ends: dict[str, str]) -> dict[str, Any]:
+    """The overrides of a point: each assumption of `ends` at its end (low or high)."""
+    ov: dict[str, Any] = {}
+    for n, e in ends.items():
+        ov.update(spec["assumptions"][n][e])
+    return ov
+
+
 def points(spec: dict[str, Any]) -> list[tuple[str, dict[str, Any], dict[str, str]]]:
     """(key, overrides, ends) of every point: the baseline, each assumption's ends, the
     corners of the joint box."""
-    ass = spec["assumptions"]
-    pts: list[tuple[str, dict[str, Any], dict[str, str]]] = [("baseline", {}, {})]
-    for n, a in ass.items():
-        for e in ENDS:
-            pts.append((f"{n}-{e}", dict(a[e]), {n: e}))
-    for combo in itertools.product(ENDS, repeat=len(spec["joint"])):
-        if not spec["joint"]:
-            break
-        ends = dict(zip(spec["joint"], combo))
-        ov: dict[str, Any] = {}
-        for n, e in ends.items():
-            ov.update(ass[n][e])
-        pts.append(("joint-" + "-".join(f"{n}_{e}" for n, e in ends.items()), ov, ends))
-    return pts
+    ends_of = [("baseline", {})] + [(f"{n}-{e}", {n: e}) for n in spec["assumptions"]
+                                    for e in ENDS]
+    if spec["joint"]:
+        for combo in itertools.product(ENDS, repeat=len(spec["joint"])):
+            ends = dict(zip(spec["joint"], combo))
+            ends_of.append(("joint-" + "-".join(f"{n}_{e}" for n, e in ends.items()),
+                            ends))
+    return [(k, overrides_of(spec, ends), ends) for k, ends in ends_of]
 
 
-def _settings(model: Any, ov: dict[str, Any], methods: list[str]) -> str:
-    """What a point's result depends on: the netlist (after extends), its overrides, the
-    methods and cdasys's code."""
+def _settings(common: str, ov: dict[str, Any]) -> str:
+    """What a point's result depends on: `common` (the hash of the netlist after
+    extends, the methods and cdasys's code: `_common_settings`) and its overrides."""
+    h = hashlib.sha256(common.encode())
+    h.update(json.dumps({k: str(v.value if isinstance(v, At) else v) for k, v in ov.items()},
+                        sort_keys=True).encode())
+    return h.hexdigest()[:16]
+
+
+def _common_settings(model: Any, methods: list[str]) -> str:
+    """The part of every point's settings that the points share, computed once (the
+    code hash reads every source file)."""
     from .sweep import code_hash
     h = hashlib.sha256()
     h.update(json.dumps(model.doc, sort_keys=True, default=str).encode())
-    h.update(json.dumps({k: str(v.value if isinstance(v, At) else v) for k, v in ov.items()},
-                        sort_keys=True).encode())
     h.update(json.dumps(methods).encode())
     h.update(code_hash().encode())
-    return h.hexdigest()[:16]
+    return h.hexdigest()
 
 
 def _label(ov: dict[str, Any]) -> str:
@@ -192,11 +201,9 @@ def run_sensitivity(path: str | Path, out: Path, overrides: dict[str, Any] | Non
     common = dict(overrides or {})
     # every end's overrides load (names, units) before anything runs
     for e in ENDS:
-        ov = dict(common)
-        for a in spec["assumptions"].values():
-            ov.update(a[e])
-        load(path, ov)
-    keys = {k: _settings(base, {**common, **ov}, spec["methods"]) for k, ov, _ in pts}
+        load(path, {**common, **overrides_of(spec, dict.fromkeys(spec["assumptions"], e))})
+    shared = _common_settings(base, spec["methods"])
+    keys = {k: _settings(shared, {**common, **ov}) for k, ov, _ in pts}
 
     def read(k: str) -> dict[str, Any]:
         try:
@@ -240,11 +247,9 @@ def run_sensitivity(path: str | Path, out: Path, overrides: dict[str, Any] | Non
             if same is not None:            # an end or a corner already is the best case
                 best_alias = same
             else:
-                ov = {}
-                for a, e in ends.items():
-                    ov.update(spec["assumptions"][a][e])
+                ov = overrides_of(spec, ends)
                 pts.append(("best_case", ov, ends))
-                keys["best_case"] = _settings(base, {**common, **ov}, spec["methods"])
+                keys["best_case"] = _settings(shared, {**common, **ov})
                 prog.total += 1
                 if missing(len(pts) - 1):
                     _run_local(1, [len(pts) - 1], args, finished)
@@ -288,9 +293,9 @@ def summarise(spec: dict[str, Any], pts: list[tuple[str, dict[str, Any], dict[st
                   "low": _label(a["low"]), "high": _label(a["high"]),
                   "at_low": lo, "at_high": hi,
                   "swing": {f: hi[f] - lo[f] for f in FIGURES if f in lo and f in hi}}
-    key = "limit_aware.torque_deviation_reduction"
-    ranking = sorted(ass, key=lambda n: -abs(ass[n]["swing"].get(
-        key, ass[n]["swing"].get("paper.torque_deviation_reduction", 0.0))))
+    # by the swing of the limit-aware TD reduction, else the paper controller's
+    ranking = sorted(ass, key=lambda n: -abs(next(
+        (ass[n]["swing"][f] for f in RANKED[:2] if f in ass[n]["swing"]), 0.0)))
     corners = [{"ends": e, "figures": _figs(rows.get(k, {}))}
                for k, _, e in pts if k.startswith("joint-")]
     target = spec["target"]
@@ -363,5 +368,5 @@ def sensitivity_table(s: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["FIGURES", "parse_spec", "points", "run_sensitivity", "sensitivity_table",
-           "summarise"]
+__all__ = ["FIGURES", "overrides_of", "parse_spec", "points", "run_sensitivity",
+           "sensitivity_table", "summarise"]

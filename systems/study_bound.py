@@ -13,15 +13,6 @@ from cdasys.solver.results import Result
 
 from .model import Model
 
-CYCLE = 720.0
-STEP = 0.5
-
-
-def last_cycle(res: Result, name: str) -> np.ndarray:
-    from .study import last_cycle as lc
-    return lc(res, name)
-
-
 #: the efficiency at which the MHSG's net electric energy is charged to the engine:
 #: generating it back at the crank through machine, inverter and battery (a 48V belt
 #: starter-generator's generating efficiency of about 0.85-0.9 at part load, times a
@@ -58,11 +49,11 @@ def study_bound(model: Model, res: Result, ctrl_name: str,
     cycle's mean speed), on the last cycle of the run without MHSG torque `res`: its
     brake torque, the MHSG's limit and speed."""
     from cdasys.components.mhsg.bound import bounds
+
+    from .study import CYCLE, last_cycle  # (study imports this module)
     ctrl = model.components[ctrl_name]
     a = np.degrees(res.angle)
-    grid = np.arange(a[-1] - CYCLE, a[-1], STEP)
-    t = np.interp(grid, a, res.time)
-    period = float(np.interp(a[-1], a, res.time) - t[0])
+    period = float(res.time[-1] - np.interp(a[-1] - CYCLE, a, res.time))
     w = last_cycle(res, f"{machine}.w")
     tau = None
     mach = model.components.get(machine)

@@ -56,10 +56,7 @@ def run_point(model: str, overrides: dict[str, Any], folder: str,
                 for n, f in (res.summary.get("figures") or {}).items():
                     row[f"{n}.final"] = f["final"]
                     units[f"{n}.final"] = f["unit"]
-        for k, u in ENGINE_COLUMNS:
-            if k in eng:
-                row[f"engine.{k}"] = eng[k]["value"] if isinstance(eng[k], dict) else eng[k]
-                units[f"engine.{k}"] = u
+        row.update(_engine_columns(eng, "engine", units))
         if reference:
             row.update(_reference_row(reference, ov, Path(folder) / "reference", row,
                                       units))
@@ -73,6 +70,18 @@ def run_point(model: str, overrides: dict[str, Any], folder: str,
                 "trace": traceback.format_exc(limit=6), "wall_time": time.perf_counter() - t0}
 
 
+def _engine_columns(eng: dict[str, Any], prefix: str, units: dict[str, str]
+                    ) -> dict[str, Any]:
+    """The ENGINE_COLUMNS of an engine summary as `<prefix>.<figure>` (their units into
+    `units`)."""
+    out: dict[str, Any] = {}
+    for k, u in ENGINE_COLUMNS:
+        if k in eng:
+            out[f"{prefix}.{k}"] = eng[k]["value"] if isinstance(eng[k], dict) else eng[k]
+            units[f"{prefix}.{k}"] = u
+    return out
+
+
 def _reference_row(reference: str, ov: dict[str, Any], folder: Path, row: dict[str, Any],
                    units: dict[str, str]) -> dict[str, Any]:
     """The reference model's run at this point: its BSFC and converged flag, and the
@@ -82,12 +91,7 @@ def _reference_row(reference: str, ov: dict[str, Any], folder: Path, row: dict[s
     ref = load(reference, ov)
     res = ref.simulate(progress=False)
     write_run(ref, res, folder)
-    eng = res.summary.get("engine") or {}
-    out: dict[str, Any] = {}
-    for k, u in ENGINE_COLUMNS:
-        if k in eng:
-            out[f"reference.{k}"] = eng[k]["value"] if isinstance(eng[k], dict) else eng[k]
-            units[f"reference.{k}"] = u
+    out = _engine_columns(res.summary.get("engine") or {}, "reference", units)
     b = out.get("reference.BSFC")
     if isinstance(b, (int, float)) and b > 0:
         for k in list(row):

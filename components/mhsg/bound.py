@@ -116,12 +116,13 @@ def bounds(T: np.ndarray, L: np.ndarray, w_m: np.ndarray, ratio: float, n_cyl: i
                    np.broadcast_to(np.asarray(w_m, dtype=float), T.shape), period=len(T))
     u = zero_lag_profile(Tg, Lg, ratio, n_cyl)
     tot = Tg + ratio * u
+    td, pp = torque_deviation(tot, n_cyl), peak_to_peak(tot)
     target = (firing_mean(Tg, n_cyl) - Tg) / ratio
     out: dict[str, Any] = {
-        "torque_deviation": torque_deviation(tot, n_cyl),
-        "torque_deviation_reduction": 1 - torque_deviation(tot, n_cyl) / td0,
-        "peak_to_peak": peak_to_peak(tot),
-        "peak_to_peak_reduction": 1 - peak_to_peak(tot) / pp0,
+        "torque_deviation": td,
+        "torque_deviation_reduction": 1 - td / td0,
+        "peak_to_peak": pp,
+        "peak_to_peak_reduction": 1 - pp / pp0,
         "peak_to_peak_bound_reduction": 1 - pp_bound(T, L, ratio) / pp0,
         "mhsg_average_power": float(np.mean(np.abs(u * wg))),
         "target_beyond_limit_share": float(np.mean(np.abs(target) > Lg * (1 + 1e-9))),
