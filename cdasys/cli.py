@@ -182,7 +182,8 @@ def _run_study(args: argparse.Namespace, model: Any) -> int:
                        command=_command(), csv=args.csv, mat=args.mat,
                        jobs=args.jobs or None, **settings)
     op = s.get("operating_point", {})
-    print("  operating point: " + ", ".join(_op_text(k, v) for k, v in op.items()))
+    if op:
+        print("  operating point: " + ", ".join(_op_text(k, v) for k, v in op.items()))
     ov = s.get("provenance", {}).get("overrides")
     if ov:
         print("  overrides: " + ", ".join(f"{k}={v}" for k, v in ov.items()))

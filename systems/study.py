@@ -124,6 +124,10 @@ def operating_point(model: Model, res: Result) -> dict[str, Any]:
         op["mode"] = eng["mode"]
     if "deactivated_cylinders" in eng:
         op["deactivated_cylinders"] = eng["deactivated_cylinders"]
+    if "speed" not in op and "crank.w" in res and res.angle is not None:
+        # a model without an engine report (the HIL class): the last cycle's mean speed
+        w = float(np.mean(last_cycle(res, "crank.w")))
+        op["speed"] = {"value": w * 60 / (2 * np.pi), "unit": "rpm"}
     return op
 
 
@@ -157,6 +161,21 @@ def last_cycles(res: Result, n: int = 2) -> Result:
                   failed=res.failed)
 
 
+#: the signals the study's indices, traces and plots read (stored whatever the netlist's
+#: experiment.outputs, where the model has them)
+STUDY_SIGNALS = ("brake.tau", "mhsg.tau_m", "mhsg.w", "mhsg.P_el", "mhsg.T_lim",
+                 "mhsg.tau_ref", "mhsg_cmd.y")
+
+
+def _store_study_signals(m: Model) -> None:
+    exp = m.experiment
+    if exp.outputs == ["*"]:
+        return
+    names = set(m.compile().dae.names)
+    exp.outputs = list(dict.fromkeys(list(exp.outputs) +
+                                     [n for n in STUDY_SIGNALS if n in names]))
+
+
 def controller_run(path: str | Path, overrides: dict[str, Any] | None, ctrl: str,
                    method: str, out: Path, command: list[str] | None = None,
                    csv: str | None = None, mat: bool = False,
@@ -171,6 +190,7 @@ def controller_run(path: str | Path, overrides: dict[str, Any] | None, ctrl: str
     if pred:
         ov[f"{ctrl}.predict"] = pred
     m = load(path, ov)
+    _store_study_signals(m)
     res, err = simulate_run(m, command, **(settings or {}))
     run = ControllerRun(method, str(out / method))
     if err is None:

@@ -93,3 +93,20 @@ def test_fast_variant_replays_its_traces(models):
         assert r[f"{c}.p"][j[-1]] == pytest.approx((T[-1] + 4 * T[0] + T[1]) / 6, rel=1e-9)
     late = r.angle > r.angle[0] + 4 * math.pi + 1e-6
     assert np.max(np.abs(r["mhsg.tau_ref"][late])) > 1.0
+
+
+def test_mhsg_study_runs_on_the_hil_model(models, tmp_path):
+    """`cdasys run models/cda_fast.yaml` is the MHSG study (models/lib/hil_base.yaml):
+    the study stores the signals its indices read although the HIL's outputs do not ask
+    for them all (mhsg.w; before, the study stopped with an internal error), and the
+    paper's controller more than halves the torque deviation, with no MHSG power in the
+    run without it."""
+    from cdasys.solver.store import open_result
+    from cdasys.systems.study import run_mhsg_study
+    s = run_mhsg_study(models / "cda_fast.yaml", tmp_path, {"experiment.cycles": 8},
+                       jobs=1, progress=False)
+    c = s["controllers"]
+    assert c["paper"]["torque_deviation"]["value"] < 0.5 * c["none"]["torque_deviation"]["value"]
+    assert abs(c["none"]["mhsg_average_power"]["value"]) < 1e-9
+    assert s["operating_point"]["speed"]["value"] == pytest.approx(1000.0, rel=0.01)
+    assert "mhsg.w" in open_result(tmp_path / "paper" / "results.nc")

@@ -70,3 +70,11 @@ experiment:
   atol: 1e-5
   outputs: [cyl*.p, cyl*.tau, crank.w, brake.tau, output.tau, friction.tau, mhsg.tau_m,
             mhsg.tau_ref, mhsg.T_lim, mhsg.P_el, mhsg_cmd.y, battery.SOC, monitor.PcylMax]
+
+# `cdasys run` of a HIL model (models/cda_fast.yaml): the engine without and with the
+# paper's controller (the limit-aware QP needs a set-point of a multiple of 4 n_cyl
+# values per quarter cycle; the HIL's 360 is not)
+study:
+  type: mhsg
+  controller: mhsg_ctrl
+  methods: [none, paper]
