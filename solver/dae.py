@@ -58,7 +58,7 @@ class DAE:
 
     def summary(self) -> dict[str, int]:
         return {"states": len(self.x), "algebraics": len(self.z), "parameters": len(self.p),
-                "held inputs": len(self.d)}
+                "held_inputs": len(self.d)}
 
     def index_of(self, name: str, where: str = "x") -> int:
         return getattr(self, where).index(name)

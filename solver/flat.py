@@ -107,7 +107,7 @@ class FlatSystem:
             "components": len(self.components),
             "variables": len(unk) + len(self.aliases),
             "equations": len(self.eqs),
-            "aliases eliminated": len(self.aliases),
+            "aliases_eliminated": len(self.aliases),
             "states": len(self.der_of),
             "parameters": len(self.knowns("param")),
         }

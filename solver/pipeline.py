@@ -46,9 +46,9 @@ class Compiled:
             "states": len(self.dae.x),
             "algebraics": len(self.dae.z),
             "parameters": len(self.dae.p),
-            "held inputs": len(self.dae.d),
+            "held_inputs": len(self.dae.d),
             "blocks": len(self.blocks),
-            "largest block": max((len(b.eqs) for b in self.blocks), default=0),
+            "largest_block": max((len(b.eqs) for b in self.blocks), default=0),
         }
 
 
@@ -73,7 +73,7 @@ def compile_model(components: dict[str, Component], connections: list[Connection
     blocks = timed("sort_blt", sort_blt, flat)
     dae = timed("solve_blocks", solve_blocks, flat, blocks)
     stages["sort_blt"] = {"blocks": len(blocks),
-                          "largest block": max((len(b.eqs) for b in blocks), default=0)}
+                          "largest_block": max((len(b.eqs) for b in blocks), default=0)}
     stages["solve_blocks"] = dae.summary()
     return Compiled(components, connections, flat, blocks, dae, stages, timings)
 

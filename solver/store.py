@@ -128,14 +128,14 @@ def _global_attrs(res: Result, grid: tuple[int, int] | None) -> dict[str, Any]:
         "format": FORMAT,
         "layout": "cycle x crank_angle" if grid else "time",
         "status": res.summary.get("status", "failed" if res.failed else "completed"),
-        "cdasys_version": str(prov.get("cdasys version", __version__)),
+        "cdasys_version": str(prov.get("cdasys_version", __version__)),
         "source": "cdasys (acausal component models compiled to CasADi)",
     }
     if res.failed:
         attrs["reason"] = str(res.failed)
     if prov:
-        attrs["command_line"] = str(prov.get("command line", ""))
-        attrs["model_hash"] = str(prov.get("model hash", ""))
+        attrs["command_line"] = str(prov.get("command_line", ""))
+        attrs["model_hash"] = str(prov.get("model_hash", ""))
         attrs["provenance"] = json.dumps(_plain(prov))
     attrs["summary"] = json.dumps(_plain({k: v for k, v in res.summary.items()
                                           if k != "report_text"}))

@@ -54,16 +54,16 @@ def provenance(model: Any, sim: Any, command: list[str] | None = None) -> dict[s
     from cdasys import __version__
     argv = command if command is not None else ["python"] + sys.argv
     out: dict[str, Any] = {
-        "command line": shlex.join(str(a) for a in argv),
+        "command_line": shlex.join(str(a) for a in argv),
         "overrides": {str(k): _text(v) for k, v in getattr(model, "_overrides", {}).items()},
-        "cdasys version": __version__,
+        "cdasys_version": __version__,
         "model": str(model.path),
-        "model hash": model_hash(sim),
+        "model_hash": model_hash(sim),
         "python": sys.version.split()[0],
     }
     c = git_commit()
     if c:
-        out["git commit"] = c
+        out["git_commit"] = c
     return out
 
 

@@ -161,7 +161,7 @@ def engine_report(model: Any, res: Result) -> dict[str, Any]:
                 mg = res[f"{n}.margin"][last]
                 eng[n]["flow_to_choke_flow"] = {
                     "value": _cycle_mean(res, f"{n}.margin", last), "unit": "1",
-                    "range in the cycle": [float(mg.min()), float(mg.max())],
+                    "cycle_range": [float(mg.min()), float(mg.max())],
                     "note": f"cycle mean; the map spans {c.param['x_surge']:g} (surge) to "
                             "1 (choke)"}
     for n in ("ecu.egr_rate",):

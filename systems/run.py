@@ -201,7 +201,7 @@ def _finish_plots(plotting: Any, model: Model, res: Result, out: Path) -> list[s
     from cdasys.solver.plots import finish_drawing
     files, errors = finish_drawing(plotting)
     if errors:
-        res.summary.setdefault("plot errors", []).extend(errors)
+        res.summary.setdefault("plot_errors", []).extend(errors)
     return files
 
 
@@ -220,7 +220,7 @@ def plot_jobs(model: Model, res: Result, out: Path) -> list[tuple[str, Any]]:
     try:
         jobs += engine_plot_jobs(model, res, out)
     except Exception as exc:  # a plot must never lose the results
-        res.summary.setdefault("plot errors", []).append(f"engine plots: {exc}")
+        res.summary.setdefault("plot_errors", []).append(f"engine plots: {exc}")
     return jobs
 
 
@@ -230,7 +230,7 @@ def _plots(model: Model, res: Result, out: Path) -> list[str]:
         try:
             files += fn()
         except Exception as exc:  # a plot must never lose the results
-            res.summary.setdefault("plot errors", []).append(f"{name}: {exc}")
+            res.summary.setdefault("plot_errors", []).append(f"{name}: {exc}")
     return files
 
 

@@ -291,13 +291,14 @@ def run_mhsg_study(path: str | Path, out: Path, overrides: dict[str, Any] | None
         "controllers": {m: {k: _figure(k, v) for k, v in idx.items()}
                         for m, idx in runs.items()},
         **({"bound": {k: _figure(k, v) for k, v in bound.items()}} if bound else {}),
-        "paper (section 4.5)": {"1000 rpm, 2 bar": {"torque_deviation_reduction": 0.98,
-                                                    "peak_to_peak_reduction": 0.26,
-                                                    "mhsg_average_power": 3.54},
-                                "3000 rpm, 2 bar": {"torque_deviation_reduction": 0.38,
-                                                    "peak_to_peak_reduction": 0.10,
-                                                    "mhsg_average_power": 6.9},
-                                "units": {"mhsg_average_power": "kW"}},
+        # the paper's results (section 4.5), to compare with the controllers' figures
+        "paper_results": [
+            {"speed": {"value": 1000.0, "unit": "rpm"}, "BMEP": {"value": 2.0, "unit": "bar"},
+             "torque_deviation_reduction": 0.98, "peak_to_peak_reduction": 0.26,
+             "mhsg_average_power": {"value": 3.54, "unit": "kW"}},
+            {"speed": {"value": 3000.0, "unit": "rpm"}, "BMEP": {"value": 2.0, "unit": "bar"},
+             "torque_deviation_reduction": 0.38, "peak_to_peak_reduction": 0.10,
+             "mhsg_average_power": {"value": 6.9, "unit": "kW"}}],
         "definitions": "torque of the engine and MHSG = brake torque + pulley ratio x MHSG "
                        "torque on the last cycle (0.5 deg); torque deviation = RMS of "
                        "T(theta) - T(theta - 720 deg / n_cyl); peak-to-peak = max - min; MHSG "
@@ -338,7 +339,7 @@ def run_mhsg_study(path: str | Path, out: Path, overrides: dict[str, Any] | None
     files = [plotted[f] for f, _, _ in plot_jobs if plotted.get(f)]
     summary["plots"] = files
     if plot_errors:
-        summary["plot errors"] = plot_errors
+        summary["plot_errors"] = plot_errors
     summary["files"] = files + ["summary.json"]
     with atomic_path(out / "summary.json") as tmp:
         tmp.write_text(json.dumps(_jsonable(summary), indent=2) + "\n")

@@ -141,8 +141,8 @@ def test_summary_has_provenance_overrides_status_and_units(cli, tmp_path):
     s = json.loads((out / "summary.json").read_text())
     pv = s["provenance"]
     assert pv["overrides"] == {"J2.J": "0.5 kg*m^2", "experiment.stop_time": "0.5 s"}
-    assert pv["cdasys version"] == cdasys.__version__
-    assert "--set" in pv["command line"] and len(pv["model hash"]) == 16
+    assert pv["cdasys_version"] == cdasys.__version__
+    assert "--set" in pv["command_line"] and len(pv["model_hash"]) == 16
     assert s["status"] == "completed"
     assert s["figures"]["spring.tau"]["unit"] == "N*m"
     assert "J2.J=0.5 kg*m^2" in p.stdout              # the printed summary says it too
