@@ -71,7 +71,7 @@ def _alarm(signum: int, frame: Any) -> None:
 def check(path: Path, sets: list[str], compile_model: bool = True, *,
           libraries: bool = False) -> tuple[str, str]:
     """(outcome kind, message) of checking a netlist as `cdasys check` does."""
-    from cdasys.cli import CliError, _parse_sets
+    from cdasys.commands import CliError, _parse_sets
     from cdasys.components.base import ComponentError
     from cdasys.failures import describe
     from cdasys.solver.flatten import CompileError
