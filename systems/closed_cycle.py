@@ -172,7 +172,7 @@ class ClosedCycle:
         grid = np.linspace(0.0, 1.0, n + 1)
         # the simulator's integrator defaults (Newton to 1 % of the tolerance: with
         # CVODES's 0.1 the forward sensitivities were 30 % off at rtol 1e-7)
-        from cdasys.solver.simulate import INTEGRATOR_DEFAULTS
+        from cdasys.solver.segments import INTEGRATOR_DEFAULTS
         opts = {"reltol": spec.rtol, "abstol": spec.atol, "max_num_steps": 200000,
                 "quad_err_con": True, **INTEGRATOR_DEFAULTS, **(options or {})}
         # the symbolic DAE function: its derivatives with respect to the multipliers are
