@@ -3,8 +3,8 @@
 The run is cut into segments at the sample instants of the sampled blocks (a time, or a
 crank angle) and at components' crank events; each segment is one call of a CVODES/IDAS
 integrator over a normalised grid (`segments.py`), so the right-hand side stays compiled
-CasADi and no zero-crossing events are used (`casadi-notes.md`: cvodes/idas events gave silently wrong
-results as a sample clock). Sample instants at crank angles are exact because, in the
+CasADi and no zero-crossing events are used (`casadi-notes.md`: cvodes/idas events gave
+silently wrong results as a sample clock). Sample instants at crank angles are exact because, in the
 crank domain, the independent variable of the integrator is the crank angle itself and
 time is a state.
 
