@@ -10,9 +10,14 @@ pipeline can be inspected: `FlatSystem.summary()` and `describe_equation()`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
+
+from .errors import CompileError
+
+if TYPE_CHECKING:
+    from cdasys.components.base import Connector
 
 #: kinds of variables that are unknowns of the continuous system
 UNKNOWN_KINDS = {"var", "potential", "flow", "stream", "instream", "input", "output", "der",
@@ -119,3 +124,31 @@ class FlatSystem:
 def sym_names(expr: ca.SX) -> list[str]:
     """Names of the symbols an expression depends on."""
     return [s.name() for s in ca.symvar(expr)]
+
+
+@dataclass
+class Connection:
+    ports: list[str]
+    where: str = ""  # "file.yaml:12"
+
+
+@dataclass
+class PortInfo:
+    path: str
+    component: str
+    decl_name: str
+    kind: str          # connector kind or "real input" ...
+    role: str          # "acausal" | "input" | "output" | "table_out" | "table_in"
+    connector: type[Connector] | None
+    fields: dict[str, list[str]]  # field -> variable names
+    optional: bool
+    unit: str | None = None
+    default: float | None = None
+
+
+def split_port(ref: str) -> tuple[str, str]:
+    """'cyl1.valve.port_a' -> ('cyl1.valve', 'port_a'); 'v.ports[2]' -> ('v', 'ports[2]')."""
+    if "." not in ref:
+        raise CompileError(f"'{ref}' is not of the form component.port")
+    comp, port = ref.rsplit(".", 1)
+    return comp, port
