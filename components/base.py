@@ -27,14 +27,16 @@ Connectors group the variables of a port. Their fields are potentials (equal acr
 connection), flows (sum to zero across a connection, positive into the component) or
 streams (carried with the flow; read with `inStream()`, as Modelica stream connectors).
 Signal ports (`RealInput`, `RealOutput`) are a single causal value with a unit.
+
+The API is split by what it declares: `connectors.py`, `declarations.py`,
+`equations.py`; this module holds the errors, Component, CrankEvent and SampledBlock, and
+is where components import it all from.
 """
 
 from __future__ import annotations
 
 import inspect
-import linecache
 import re
-import sys
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -43,6 +45,32 @@ import casadi as ca
 import numpy as np
 
 from . import units as U
+from .connectors import (
+    Connector,
+    Field,
+    Flange,
+    Flow,
+    FluidPort,
+    HeatPort,
+    Pin,
+    Potential,
+    Stream,
+    TranslationalFlange,
+)
+from .declarations import (
+    REQUIRED,
+    Declaration,
+    Held,
+    Parameter,
+    Port,
+    RealInput,
+    RealOutput,
+    TableInput,
+    TableOutput,
+    Variable,
+    table_size,
+)
+from .equations import Equation, _ctx, der, eq, inStream, time
 
 # --------------------------------------------------------------------------- errors
 
@@ -65,337 +93,6 @@ class ComponentError(Exception):
 
 class EquationDimensionError(ComponentError):
     """The two sides of an equation (or operands inside it) have different dimensions."""
-
-
-# --------------------------------------------------------------------------- connectors
-
-
-@dataclass(frozen=True)
-class Field:
-    """One variable of a connector: its role, unit and size."""
-
-    role: str  # "potential" | "flow" | "stream"
-    unit: str
-    size: int = 1
-    description: str = ""
-
-
-def Potential(unit: str, description: str = "", size: int = 1) -> Field:  # noqa: N802
-    return Field("potential", unit, size, description)
-
-
-def Flow(unit: str, description: str = "", size: int = 1) -> Field:  # noqa: N802
-    return Field("flow", unit, size, description)
-
-
-def Stream(unit: str, description: str = "", size: int = 1) -> Field:  # noqa: N802
-    return Field("stream", unit, size, description)
-
-
-class Connector:
-    """Base of acausal connectors. Subclasses list their fields as class attributes."""
-
-    kind: ClassVar[str] = "connector"
-    #: may the port stay unconnected? (then every flow of it is zero)
-    optional: ClassVar[bool] = False
-    fields: ClassVar[dict[str, Field]] = {}
-
-    def __init_subclass__(cls, **kw: Any) -> None:
-        super().__init_subclass__(**kw)
-        fs: dict[str, Field] = {}
-        for base in reversed(cls.__mro__):
-            for k, v in vars(base).items():
-                if isinstance(v, Field):
-                    fs[k] = v
-        cls.fields = fs
-
-
-class Flange(Connector):
-    """Rotational flange (Modelica.Mechanics.Rotational.Interfaces.Flange)."""
-
-    kind = "rotational flange"
-    optional = True
-    phi = Potential("rad", "absolute rotation angle")
-    tau = Flow("N*m", "cut torque, positive into the component")
-
-
-class TranslationalFlange(Connector):
-    """Translational flange (Modelica.Mechanics.Translational.Interfaces.Flange)."""
-
-    kind = "translational flange"
-    optional = True
-    s = Potential("m", "absolute position")
-    f = Flow("N", "cut force, positive into the component")
-
-
-class FluidPort(Connector):
-    """Fluid port (Modelica.Fluid.Interfaces.FluidPort) for the engine gas.
-
-    Composition is carried as the mass fractions Xi = (fuel vapour, burned gas); fresh
-    air is 1 - sum(Xi). The temperature rides beside the enthalpy: exact through the
-    two-port connections of a netlist; where three or more ports meet it is mixed like h,
-    by outflow weights (a flow-weighted mean, not the temperature of the mixed h)."""
-
-    kind = "fluid port"
-    optional = False
-    p = Potential("Pa", "pressure")
-    m_flow = Flow("kg/s", "mass flow rate, positive into the component")
-    h_outflow = Stream("J/kg", "specific enthalpy of the fluid leaving through the port")
-    Xi_outflow = Stream("1", "mass fractions (fuel, burned gas) leaving through the port",
-                        size=2)
-    T_outflow = Stream("K", "temperature of the fluid leaving through the port (carried "
-                       "beside h so that flow components need no inversion of h(T))")
-
-
-class HeatPort(Connector):
-    """Thermal port (Modelica.Thermal.HeatTransfer.Interfaces.HeatPort)."""
-
-    kind = "heat port"
-    optional = True
-    T = Potential("K", "port temperature")
-    Q_flow = Flow("W", "heat flow rate, positive into the component")
-
-
-class Pin(Connector):
-    """Electrical pin (Modelica.Electrical.Analog.Interfaces.Pin)."""
-
-    kind = "electrical pin"
-    optional = False
-    v = Potential("V", "potential")
-    i = Flow("A", "current, positive into the component")
-
-
-# --------------------------------------------------------------------------- declarations
-
-REQUIRED = object()
-
-
-class Declaration:
-    name: str = ""
-    owner: type | None = None
-    description: str = ""
-
-    def __set_name__(self, owner: type, name: str) -> None:
-        self.name = name
-        self.owner = owner
-
-    def __get__(self, inst: Any, owner: type | None = None) -> Any:
-        if inst is None:
-            return self
-        return inst._lookup(self.name)
-
-    def __set__(self, inst: Any, value: Any) -> None:
-        raise AttributeError(f"{type(inst).__name__}.{self.name} is a declaration; set "
-                             "parameter values through the netlist or the constructor")
-
-
-class Parameter(Declaration):
-    """A parameter with a unit, a default (or REQUIRED), a description and a range.
-
-    kind: "real" (a number, tunable after compilation), "array" (numbers; tunable),
-    "int", "bool", "str" (structural: fixed when the model is built).
-    unit may be "@other" to take the unit from the string parameter `other`.
-    """
-
-    def __init__(self, unit: str = "1", default: Any = REQUIRED, description: str = "",
-                 min: float | None = None, max: float | None = None, *,
-                 min_inclusive: bool = True, kind: str = "real",
-                 choices: Iterable[Any] | None = None, structural: bool | None = None,
-                 size: int | None = None):
-        self.unit = unit
-        self.default = default
-        self.description = description
-        self.min = min
-        self.max = max
-        self.min_inclusive = min_inclusive
-        self.kind = kind
-        self.choices = tuple(choices) if choices is not None else None
-        self.structural = (kind in ("int", "bool", "str")) if structural is None else structural
-        self.size = size
-
-    @property
-    def required(self) -> bool:
-        return self.default is REQUIRED
-
-
-class Variable(Declaration):
-    """A continuous variable: unit, start value (in `unit`), nominal magnitude, size."""
-
-    def __init__(self, unit: str = "1", start: float | Iterable[float] = 0.0,
-                 description: str = "", nominal: float | None = None, size: int = 1,
-                 min: float | None = None, max: float | None = None):
-        self.unit = unit
-        self.start = start
-        self.description = description
-        self.nominal = nominal
-        self.size = size
-        self.min = min
-        self.max = max
-
-
-class Held(Declaration):
-    """A value held constant between a component's events (Modelica's discrete Real):
-    a known of the continuous system, written only by the component's crank events
-    (e.g. the state at the spark that the flame model refers to)."""
-
-    def __init__(self, unit: str = "1", start: float = 0.0, description: str = "",
-                 nominal: float | None = None):
-        self.unit = unit
-        self.start = start
-        self.description = description
-        self.nominal = nominal
-
-
-class Port(Declaration):
-    """An acausal port of a connector type. `size` > 1 or a parameter name makes an
-    array of ports, addressed `name[1]` .. `name[n]` in netlists (1-based, as Modelica)."""
-
-    def __init__(self, connector: type[Connector], description: str = "",
-                 optional: bool | None = None, size: int | str | None = None):
-        self.connector = connector
-        self.description = description
-        self.optional = connector.optional if optional is None else optional
-        self.size = size
-
-    @property
-    def kind(self) -> str:
-        return self.connector.kind
-
-
-class RealInput(Declaration):
-    """A causal input signal with a unit (may be "@param" for a unit parameter). `size` > 1
-    or the name of an int parameter makes a vector signal, addressed `name[1]` ..
-    `name[n]` (`name.1` ..) in netlists; one sized by a parameter is a vector even of one
-    element."""
-
-    kind = "real input"
-
-    def __init__(self, unit: str = "1", description: str = "", optional: bool = False,
-                 size: int | str = 1, default: float | None = None):
-        self.unit = unit
-        self.description = description
-        self.optional = optional or default is not None
-        self.size = size
-        self.default = default
-
-
-class RealOutput(Declaration):
-    """A causal output signal with a unit; `size` as for RealInput."""
-
-    kind = "real output"
-
-    def __init__(self, unit: str = "1", description: str = "", size: int | str = 1):
-        self.unit = unit
-        self.description = description
-        self.size = size
-        self.optional = True
-
-
-# --------------------------------------------------------------------------- equations
-
-
-@dataclass
-class Equation:
-    lhs: Any
-    rhs: Any
-    label: str | None
-    file: str
-    line: int
-    end_line: int | None = None
-    col: int | None = None
-    end_col: int | None = None
-
-    @property
-    def source(self) -> str:
-        """The source text of the eq(...) call (its whole line when not known)."""
-        if self.col is not None and self.end_line is not None and self.end_col is not None:
-            lines = [linecache.getline(self.file, n) for n in range(self.line,
-                                                                  self.end_line + 1)]
-            if lines and all(lines):
-                if len(lines) == 1:
-                    text = lines[0][self.col:self.end_col]
-                else:
-                    text = lines[0][self.col:] + "".join(lines[1:-1]) + \
-                        lines[-1][:self.end_col]
-                text = " ".join(text.split())
-                if text.startswith("eq(") and text.endswith(")"):
-                    inner = text[3:-1]
-                    parts = _split_args(inner)
-                    if len(parts) >= 2:
-                        return f"{parts[0]} = {parts[1]}"
-                return text
-        text = linecache.getline(self.file, self.line).strip()
-        return text.rstrip(",")
-
-    def describe(self) -> str:
-        return self.label or self.source.replace("self.", "")
-
-
-def _split_args(text: str) -> list[str]:
-    """Split call arguments at top-level commas."""
-    out, depth, cur = [], 0, ""
-    for ch in text:
-        if ch in "([{":
-            depth += 1
-        elif ch in ")]}":
-            depth -= 1
-        if ch == "," and depth == 0:
-            out.append(cur.strip())
-            cur = ""
-        else:
-            cur += ch
-    if cur.strip():
-        out.append(cur.strip())
-    return out
-
-
-def eq(lhs: Any, rhs: Any, label: str | None = None) -> Equation:
-    """The equation lhs = rhs. Both sides must have the same dimension (and size)."""
-    f = sys._getframe(1)
-    line, end, col, end_col = f.f_lineno, None, None, None
-    try:  # Python >= 3.11: the position of this very call in the source
-        pos = list(f.f_code.co_positions())[f.f_lasti // 2]
-        if pos[0] is not None:
-            line, end, col, end_col = pos
-    except (AttributeError, IndexError):
-        pass
-    return Equation(lhs, rhs, label, f.f_code.co_filename, line, end, col, end_col)
-
-
-class _Context:
-    """What der() and inStream() resolve against during one evaluation."""
-
-    mode: str = "none"  # "check" | "build"
-    der: Any = None
-    instream: Any = None
-
-
-_ctx = _Context()
-
-
-def der(x: Any) -> Any:
-    """Time derivative of a variable of this component."""
-    if _ctx.mode == "check":
-        return x / U.Q_(1.0, "s")
-    if _ctx.mode == "build":
-        return _ctx.der(x)
-    raise RuntimeError("der() is only meaningful inside equations()")
-
-
-def inStream(x: Any) -> Any:  # noqa: N802  (Modelica name)
-    """The stream quantity that flows into this component through the port of `x`."""
-    if _ctx.mode == "check":
-        return x
-    if _ctx.mode == "build":
-        return _ctx.instream(x)
-    raise RuntimeError("inStream() is only meaningful inside equations()")
-
-
-def time() -> Any:
-    """Simulation time, for sources."""
-    if _ctx.mode == "check":
-        return U.Q_(1.0, "s")
-    return _ctx.time
 
 
 # --------------------------------------------------------------------------- component
@@ -677,36 +374,6 @@ class SampledBlock(Component):
         return "crank" if U.is_angle(self.param["period_unit"]) else "time"
 
 
-class TableOutput(Declaration):
-    """A sampled block's output that is a profile: `size` values over a grid of crank
-    angle (or time), held as a whole until the next sample."""
-
-    kind = "table output"
-
-    def __init__(self, unit: str = "1", size: int | str = 1440, description: str = ""):
-        self.unit = unit
-        self.size = size
-        self.description = description
-        self.optional = True
-
-
-class TableInput(Declaration):
-    """A continuous component's input that is a whole profile (a vector of values)."""
-
-    kind = "table input"
-
-    def __init__(self, unit: str = "1", size: int | str = 1440, description: str = ""):
-        self.unit = unit
-        self.size = size
-        self.description = description
-        self.optional = False
-
-
-def table_size(comp: Component, decl: Declaration) -> int:
-    s = getattr(decl, "size", 1)
-    return int(comp.param[s]) if isinstance(s, str) else int(s)
-
-
 def is_symbolic(x: Any) -> bool:
     return isinstance(x, (ca.SX, ca.MX))
 
@@ -716,5 +383,5 @@ __all__ = [
     "HeatPort", "Pin", "Parameter", "Variable", "Port", "RealInput", "RealOutput",
     "TableInput", "TableOutput", "Potential", "Flow", "Stream", "eq", "der", "inStream",
     "time", "REGISTRY", "ComponentError", "EquationDimensionError", "REQUIRED", "field",
-    "CrankEvent",
+    "CrankEvent", "Declaration", "Equation", "Field", "table_size", "is_symbolic",
 ]
