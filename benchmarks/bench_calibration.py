@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from cdasys.systems.closed_cycle import ClosedCycle, ClosedCycleSpec
+from cdasys.systems.studies.closed_cycle import ClosedCycle, ClosedCycleSpec
 
 
 def main() -> None:

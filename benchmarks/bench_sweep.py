@@ -14,7 +14,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from cdasys.systems.sweep import load_sweep, run_sweep
+from cdasys.systems.studies.sweep import load_sweep, run_sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -133,7 +133,7 @@ def _print_run(s: dict[str, Any], out: Path, wall: float) -> None:
 
 
 def _run_study(args: argparse.Namespace, model: Any) -> int:
-    from cdasys.systems.study import run_mhsg_study
+    from cdasys.systems.studies.study import run_mhsg_study
     spec = model.doc["study"]
     if isinstance(spec, dict) and spec.get("type") == "sensitivity":
         return _run_sensitivity(args, model)
@@ -169,9 +169,9 @@ def _run_study(args: argparse.Namespace, model: Any) -> int:
 
 
 def _run_sensitivity(args: argparse.Namespace, model: Any) -> int:
-    """A sensitivity study (systems/sensitivity.py): its points on local processes
+    """A sensitivity study (systems/studies/sensitivity.py): its points on local processes
     (--jobs), the points of an earlier run with the same settings reused (--out)."""
-    from cdasys.systems.sensitivity import parse_spec, points, run_sensitivity
+    from cdasys.systems.studies.sensitivity import parse_spec, points, run_sensitivity
     spec = parse_spec(model, args.file)
     out = Path(args.out) if args.out else Path("runs") / Path(args.file).stem
     if args.jobs is not None and args.jobs < 0:
@@ -202,7 +202,7 @@ def _op_text(k: str, v: Any) -> str:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from cdasys.systems.sweep import load_sweep, run_sweep
+    from cdasys.systems.studies.sweep import load_sweep, run_sweep
     sw = load_sweep(args.file)
     for k, v in _parse_sets(getattr(args, "set", None) or []).items():
         sw.common[k] = v.value
@@ -231,7 +231,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_synth(args: argparse.Namespace) -> int:
     from cdasys.systems.run import new_run_dir
-    from cdasys.systems.synth import generate, load_spec
+    from cdasys.systems.studies.synth import generate, load_spec
     spec = load_spec(args.file)
     out = new_run_dir(Path(args.out) if args.out else Path("data") / Path(args.file).stem)
     print(f"cdasys: synth {args.file}: {len(spec.points)} points x {spec.cycles} cycles "
@@ -243,9 +243,9 @@ def cmd_synth(args: argparse.Namespace) -> int:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    from cdasys.systems.calibrate import calibrate, report_text
-    from cdasys.systems.pressure_data import load_data
     from cdasys.systems.run import new_run_dir
+    from cdasys.systems.studies.calibrate import calibrate, report_text
+    from cdasys.systems.studies.pressure_data import load_data
     ccv: float | str = "auto"
     if args.ccv != "auto":
         try:

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cdasys.systems.closed_cycle import MULTIPLIERS, ClosedCycle, ClosedCycleSpec, ccv_nodes
+from cdasys.systems.studies.closed_cycle import MULTIPLIERS, ClosedCycle, ClosedCycleSpec, ccv_nodes
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = ROOT / "tests" / "data" / "synth_quick.yaml"   # synth.yaml's points, 8 engine cycles
@@ -122,7 +122,7 @@ def data(shared, cli_session):
 def test_the_users_synth_spec_is_the_tests_with_engines_to_steady_state():
     """models/calibration/synth.yaml (what a user runs) and the tests' quick spec: the
     same points, truth, noise and variation; the user's engines run to steady state."""
-    from cdasys.systems.synth import load_spec
+    from cdasys.systems.studies.synth import load_spec
     full, quick = load_spec(FULL_SPEC), load_spec(SPEC)
     assert full.engine_cycles is None and quick.engine_cycles == 6
     assert list(full.points) == list(quick.points) and len(full.points) == 10
@@ -138,7 +138,7 @@ def test_synth_writes_the_data_set(data):
     out, stdout = data
     import yaml
 
-    from cdasys.systems.pressure_data import load_data
+    from cdasys.systems.studies.pressure_data import load_data
     d = load_data(out)
     assert len(d.points) == 10
     doc = yaml.safe_load((out / "dataset.yaml").read_text())

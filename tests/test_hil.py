@@ -11,7 +11,7 @@ import pytest
 
 import cdasys
 from cdasys.components.engine import geometry as geo
-from cdasys.systems.hil_traces import cycle_traces
+from cdasys.systems.studies.hil_traces import cycle_traces
 
 TRACE = """
 engine: {cylinders: 1, tdc: [90 deg], mode: all}
@@ -102,7 +102,7 @@ def test_mhsg_study_runs_on_the_hil_model(models, tmp_path):
     paper's controller more than halves the torque deviation, with no MHSG power in the
     run without it."""
     from cdasys.solver.store import open_result
-    from cdasys.systems.study import run_mhsg_study
+    from cdasys.systems.studies.study import run_mhsg_study
     s = run_mhsg_study(models / "cda_fast.yaml", tmp_path, {"experiment.cycles": 8},
                        jobs=1, progress=False)
     c = s["controllers"]

@@ -420,8 +420,8 @@ matplotlib.use("svg")
 from pathlib import Path
 import numpy as np
 from types import SimpleNamespace
-from cdasys.systems.sweep import Sweep, point_key, write_maps
-from cdasys.systems.calibrate import plot_traces
+from cdasys.systems.studies.sweep import Sweep, point_key, write_maps
+from cdasys.systems.studies.calibrate import plot_traces
 out = Path(sys.argv[1])
 sw = Sweep(Path("s.yaml"), Path("m.yaml"), [("speed", "rpm", [1000.0, 2000.0]),
                                              ("bmep", "bar", [2.0, 3.0])])
@@ -461,7 +461,7 @@ def test_study_controllers_in_parallel_give_the_sequential_results(tmp_path, cap
     each line a worker prints is whole and names its controller."""
     import xarray as xr
 
-    from cdasys.systems.study import run_mhsg_study
+    from cdasys.systems.studies.study import run_mhsg_study
     model = ROOT / "models/cda.yaml"
     ov = {"experiment.cycles": 1}
     seq = run_mhsg_study(model, tmp_path / "seq", ov, methods=["none", "paper"], jobs=1,

@@ -1,4 +1,4 @@
-"""The sensitivity study (systems/sensitivity.py, issue 16): one command, summary.json
+"""The sensitivity study (systems/studies/sensitivity.py, issue 16): one command, summary.json
 with its `assumptions`, the tornado plots, a second run that reuses the points, the sign
 of the leak's effect, and bad study sections as one-line errors."""
 
@@ -90,7 +90,7 @@ def test_best_case_and_joint_summary_from_rows():
     reduction, an assumption that moves it by less than 0.1 point stays at baseline),
     the swing, the ranking by |swing|, the best corner and the points that reach the
     target."""
-    from cdasys.systems.sensitivity import best_ends, points, summarise
+    from cdasys.systems.studies.sensitivity import best_ends, points, summarise
     spec = {"assumptions": {n: {"description": n, "source": "s", "low": {f"{n}.x": 1},
                                 "high": {f"{n}.x": 2}} for n in ("a", "b", "c")},
             "joint": ["a", "b"], "methods": ["none", "limit_aware"], "target": 0.9,

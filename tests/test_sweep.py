@@ -176,7 +176,7 @@ def test_workers_stop_their_tasks_on_an_error():
     stops the worker processes now: the program exits without waiting for the tasks
     they run (here a 120 s sleep beside a task that fails at once)."""
     code = ("import time\n"
-            "from cdasys.systems.parallel import Workers\n"
+            "from cdasys.systems.studies.parallel import Workers\n"
             "try:\n"
             "    with Workers(2) as w:\n"
             "        w.map(time.sleep, [('not a number',), (120,)])\n"

@@ -17,7 +17,7 @@ FOUR_PI = 4.0 * math.pi
 class PressureTraceCylinder(geo.SliderCrank, Component):
     """A cylinder that replays a pressure trace over its cycle (a recorded or computed
     trace, e.g. the detailed Cylinder's converged cycle at an operating point:
-    `python -m cdasys.systems.hil_traces`), with the slider-crank geometry and crank
+    `python -m cdasys.systems.studies.hil_traces`), with the slider-crank geometry and crank
     torque of `Cylinder`.
 
     Equations (theta = flange.phi - theta_tdc the local crank angle, 0 at firing TDC)::

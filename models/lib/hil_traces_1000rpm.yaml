@@ -1,7 +1,7 @@
 description: >
   Pressure traces of the detailed engine (models/cda.yaml, commit 0348f98) at 1000 rpm, BMEP 2.004 bar,
   its last cycle after 28 cycles, from each cylinder's firing TDC; written by
-  python -m cdasys.systems.hil_traces (do not edit by hand).
+  python -m cdasys.systems.studies.hil_traces (do not edit by hand).
 extends: hil_base.yaml
 parameters:
   speed: 1000 rpm

@@ -1,7 +1,7 @@
 description: >
   Pressure traces of the detailed engine (models/cda.yaml --set speed=3000rpm, commit 0348f98) at 3000 rpm, BMEP 2.001 bar,
   its last cycle after 25 cycles, from each cylinder's firing TDC; written by
-  python -m cdasys.systems.hil_traces (do not edit by hand).
+  python -m cdasys.systems.studies.hil_traces (do not edit by hand).
 extends: hil_base.yaml
 parameters:
   speed: 3000 rpm

@@ -120,7 +120,7 @@ class ClosedCycleSpec:
         theta_ivc = deg(self.ivc) % 720.0
         return f"""description: >
   Closed part of the cycle of operating point {self.name} (IVC to EVO), for the
-  combustion calibration (cdasys.systems.closed_cycle).
+  combustion calibration (cdasys.systems.studies.closed_cycle).
 components:
   crank: {{type: ConstantSpeed, params: {{w_fixed: {self.speed!r} rad/s}},
           start: {{phi: {self.ivc!r} rad}}}}
@@ -150,7 +150,7 @@ class ClosedCycle:
     """One operating point's closed cycle, built once, run for any multipliers."""
 
     def __init__(self, spec: ClosedCycleSpec, options: dict[str, Any] | None = None):
-        from .model import load
+        from ..model import load
         self.spec = spec
         self.theta_pre, self.theta_post = spec.angles()
         with tempfile.TemporaryDirectory(prefix="cdasys-cc-") as d:

@@ -26,8 +26,8 @@ from cdasys.solver.results import Result, _jsonable
 from cdasys.solver.simulate import SimulationInterrupted
 from cdasys.solver.store import atomic_path
 
-from .model import Model, load
-from .run import simulate_run, write_run
+from ..model import Model, load
+from ..run import simulate_run, write_run
 from .study_bound import GENERATION_EFFICIENCY, bound_gaps, charged_bsfc, study_bound
 
 log = logging.getLogger("cdasys")
@@ -319,7 +319,7 @@ def run_mhsg_study(path: str | Path, out: Path, overrides: dict[str, Any] | None
                                                     "loop_species_closure")}
            for m in runs if done[m].summary.get("accounts")}
     if acc:
-        from .accounts import accounts_text
+        from ..accounts import accounts_text
         summary["accounts"] = acc
         first = "none" if "none" in acc else next(iter(acc))
         text += f"\n  {first}:\n" + accounts_text(done[first].summary["accounts"])

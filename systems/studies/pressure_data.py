@@ -49,8 +49,8 @@ import numpy as np
 from cdasys.components import units as U
 from cdasys.components.engine.analysis import Geometry
 
+from ..yamlio import LDict, NetlistError, load_yaml
 from .closed_cycle import MULTIPLIERS, ClosedCycleSpec
-from .yamlio import LDict, NetlistError, load_yaml
 
 ENGINE_KEYS = {"bore": "m", "stroke": "m", "rod": "m", "cr": "1", "T_wall": "K"}
 POINT_KEYS = {"speed": "rad/s", "bmep": "Pa", "spark_advance": "rad", "ivc": "rad",

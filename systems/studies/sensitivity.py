@@ -48,8 +48,8 @@ import re
 from pathlib import Path
 from typing import Any
 
-from .netlist import At
-from .yamlio import LDict, NetlistError
+from ..netlist import At
+from ..yamlio import LDict, NetlistError
 
 log = logging.getLogger("cdasys")
 
@@ -65,7 +65,7 @@ ENDS = ("low", "high")
 
 def _where(d: Any, k: str, fallback: str) -> str:
     """file:line of entry k (merged entries keep their file: overlay.where_of)."""
-    from .overlay import where_of
+    from ..overlay import where_of
     w = where_of(d, k) if isinstance(d, LDict) else "?"
     return fallback if w.startswith("?") else w
 
@@ -191,7 +191,7 @@ def run_sensitivity(path: str | Path, out: Path, overrides: dict[str, Any] | Non
     from cdasys.solver.cores import available_cores
     from cdasys.solver.store import atomic_path
 
-    from .model import load
+    from ..model import load
     from .sweep import Progress, _run_local, _write_json
     out = Path(out)
     (out / "points").mkdir(parents=True, exist_ok=True)

@@ -11,7 +11,7 @@ import numpy as np
 
 from cdasys.solver.results import Result
 
-from .model import Model
+from ..model import Model
 
 #: the efficiency at which the MHSG's net electric energy is charged to the engine:
 #: generating it back at the crank through machine, inverter and battery (a 48V belt

@@ -35,8 +35,8 @@ from typing import Any
 
 from cdasys.components import units as U
 
+from ..yamlio import LDict, NetlistError
 from .sweep_point import ENGINE_COLUMNS, INDEX_COLUMNS, run_point  # noqa: F401
-from .yamlio import LDict, NetlistError
 
 SWEEP_KEYS = {"description", "model", "grid", "set", "methods", "reference"}
 
@@ -65,7 +65,7 @@ class Sweep:
 
     def overrides(self, point: dict[str, Any]) -> dict[str, Any]:
         """The overrides of one point, each with the sweep file's line (for messages)."""
-        from .netlist import At
+        from ..netlist import At
         ov = {k: At(v, self.where[k]) if k in self.where else v
               for k, v in self.common.items()}
         for name, (v, unit) in point.items():
@@ -111,7 +111,7 @@ def point_key(point: dict[str, Any]) -> str:
 
 
 def load_sweep(path: str | Path) -> Sweep:
-    from .netlist import load_sections
+    from ..netlist import load_sections
     p = Path(path)
     doc = load_sections(p, SWEEP_KEYS, "a sweep file is a mapping with model: and grid:",
                         "sweep section")

@@ -32,7 +32,7 @@ def run_point(model: str, overrides: dict[str, Any], folder: str,
     ov = dict(overrides)
     methods = ov.pop("__methods__", None)
     try:
-        from .model import load
+        from ..model import load
         m = load(model, ov)
         row: dict[str, Any] = {}
         units: dict[str, str] = {}
@@ -48,7 +48,7 @@ def run_point(model: str, overrides: dict[str, Any], folder: str,
                         units[f"{meth}.{k}"] = u
             eng = (s.get("engine") or {}).get("none") or {}
         else:
-            from .run import write_run
+            from ..run import write_run
             res = m.simulate(progress=False)
             write_run(m, res, Path(folder))
             eng = res.summary.get("engine") or {}
@@ -86,8 +86,8 @@ def _reference_row(reference: str, ov: dict[str, Any], folder: Path, row: dict[s
                    units: dict[str, str]) -> dict[str, Any]:
     """The reference model's run at this point: its BSFC and converged flag, and the
     fuel benefit of each controller of the row (BSFC_charged against it)."""
-    from .model import load
-    from .run import write_run
+    from ..model import load
+    from ..run import write_run
     ref = load(reference, ov)
     res = ref.simulate(progress=False)
     write_run(ref, res, folder)

@@ -38,9 +38,9 @@ from typing import Any
 
 import numpy as np
 
+from ..yamlio import LDict, NetlistError
 from .closed_cycle import CCV_VARIED, MULTIPLIERS, ClosedCycle, ClosedCycleSpec, splice
 from .pressure_data import si_value
-from .yamlio import LDict, NetlistError
 
 SPEC_KEYS = {"description", "truth", "cycles", "ccv", "noise", "seed", "cylinder", "points",
              "engine_cycles"}
@@ -65,7 +65,7 @@ class SynthSpec:
 
 
 def load_spec(path: str | Path) -> SynthSpec:
-    from .netlist import load_sections
+    from ..netlist import load_sections
     p = Path(path)
     doc = load_sections(p, SPEC_KEYS, "a synth spec is a mapping with truth: and points:")
     truth_raw = doc.get("truth") or {}
@@ -95,7 +95,7 @@ def load_spec(path: str | Path) -> SynthSpec:
         if not model.exists():
             raise NetlistError(f"point {name}: model file '{pd['model']}' not found",
                                pd.where("model"), f"the path is relative to {p.parent}/")
-        from .netlist import At
+        from ..netlist import At
         ov: dict[str, Any] = {}
         for k in ("speed", "bmep"):
             if k in pd:
@@ -137,7 +137,7 @@ def synth_point(name: str, model: str, overrides: dict[str, Any], truth: dict[st
     os.environ.setdefault("MPLBACKEND", "Agg")
     t0 = time.perf_counter()
     try:
-        from .model import load
+        from ..model import load
         ov = dict(overrides)
         for k in range(1, 5):
             for m in MULTIPLIERS:

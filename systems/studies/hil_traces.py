@@ -3,7 +3,7 @@ pressure over the last cycle of a run of the detailed engine, from its firing TD
 the grid of PressureTraceCylinder (n values over 720 deg), written as a netlist that
 extends the HIL base::
 
-    python -m cdasys.systems.hil_traces models/cda.yaml models/lib/hil_traces_1000rpm.yaml \
+    python -m cdasys.systems.studies.hil_traces models/cda.yaml models/lib/hil_traces_1000rpm.yaml \
         [--set speed=3000rpm ...]
 
 The detailed run is the model as it is (its ECU brings it to its BMEP target and stops
@@ -82,7 +82,7 @@ def write(path: str | Path, tr: dict[str, np.ndarray], facts: dict[str, Any],
                               else "") + ",",
         f"  its last cycle after {facts['cycles']:.0f} cycles, from each cylinder's firing "
         "TDC; written by",
-        "  python -m cdasys.systems.hil_traces (do not edit by hand).",
+        "  python -m cdasys.systems.studies.hil_traces (do not edit by hand).",
         f"extends: {base}",
         "parameters:",
         f"  speed: {speed:.6g} rpm",

@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
-from .yamlio import NetlistError
+from ..yamlio import NetlistError
 
 
 def stop_pool(pool: ProcessPoolExecutor) -> None:
