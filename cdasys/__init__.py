@@ -2,9 +2,11 @@
 48V mild-hybrid starter-generator, compiled to CasADi.
 
 The installed package holds `cdasys.components` (the component library), `cdasys.systems`
-(netlists, the graph, the Python API), `cdasys.solver` (the compile pipeline, integration,
-results) and `cdasys.cli` (the `cdasys` command). In a source checkout these live in the
-top-level folders `components/`, `systems/` and `solver/`.
+(netlists, the graph, the Python API; the studies built on a model in
+`cdasys.systems.studies`), `cdasys.solver` (the compile pipeline, integration, results)
+and `cdasys.cli` (the `cdasys` command, with `cdasys.commands` and `cdasys.tools`). In a
+source checkout these live in the top-level folders `components/`, `systems/` and
+`solver/`.
 """
 
 from __future__ import annotations
