@@ -6,4 +6,3 @@ description: >
   real-time use; valid at the operating point of its traces (docs/mhsg.md, HIL class).
 
 extends: lib/hil_traces_1000rpm.yaml
-

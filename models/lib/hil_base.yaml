@@ -3,8 +3,8 @@ description: >
   the MHSG controller of models/lib/engine_base.yaml (the same components and values),
   with cylinders that replay pressure traces (PressureTraceCylinder) instead of the gas
   path, the ECU and the combustion. A file that extends this one gives the traces, one
-  per cylinder (`python -m cdasys.systems.studies.hil_traces`), and the speed they were computed
-  at.
+  per cylinder (`python -m cdasys.systems.studies.hil_traces`), and the speed they were
+  computed at.
 
 engine:
   cylinders: 4
