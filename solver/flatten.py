@@ -18,7 +18,7 @@ import casadi as ca
 
 from .connect import connect
 from .errors import BalanceError, CompileError
-from .flat import Connection, Eq, FlatSystem, PortInfo, Var, split_port
+from .flat import Connection, ConnectionSet, Eq, FlatSystem, PortInfo, Var, split_port
 from .instantiate import instantiate
 from .unitcheck import check_units
 
@@ -171,5 +171,6 @@ def _short(names: list[str], path: str) -> list[str]:
     return [n[len(path) + 1:] if n.startswith(path + ".") else n for n in names]
 
 
-__all__ = ["BalanceError", "CompileError", "Connection", "PortInfo", "split_port", "check_units",
-           "instantiate", "connect", "eliminate_aliases", "check_balance"]
+__all__ = ["BalanceError", "CompileError", "Connection", "ConnectionSet", "PortInfo",
+           "split_port", "check_units", "instantiate", "connect", "eliminate_aliases",
+           "check_balance"]

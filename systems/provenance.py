@@ -55,7 +55,8 @@ def provenance(model: Any, sim: Any, command: list[str] | None = None) -> dict[s
     argv = command if command is not None else ["python"] + sys.argv
     out: dict[str, Any] = {
         "command_line": shlex.join(str(a) for a in argv),
-        "overrides": {str(k): _text(v) for k, v in getattr(model, "_overrides", {}).items()},
+        "overrides": {str(k): override_text(v)
+                      for k, v in getattr(model, "_overrides", {}).items()},
         "cdasys_version": __version__,
         "model": str(model.path),
         "model_hash": model_hash(sim),
@@ -67,6 +68,8 @@ def provenance(model: Any, sim: Any, command: list[str] | None = None) -> dict[s
     return out
 
 
-def _text(v: Any) -> Any:
+def override_text(v: Any) -> Any:
+    """An override as summary.json holds it: its value (a number, text, bool or None), else
+    its text."""
     v = getattr(v, "value", v)  # At(value, where) of the netlist loader
     return v if isinstance(v, (int, float, str, bool)) or v is None else str(v)

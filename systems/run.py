@@ -258,7 +258,7 @@ def simulate_run(model: Model, command: list[str] | None = None, **settings: Any
     except Exception as exc:  # noqa: BLE001 - a partial run's summary must not lose it
         if err is None:
             raise
-        head["summary error"] = f"{type(exc).__name__}: {exc}"
+        head["summary_error"] = f"{type(exc).__name__}: {exc}"
     res.summary = {**head, **{k: v for k, v in res.summary.items() if k not in head}}
     return res, err
 

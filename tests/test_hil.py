@@ -110,3 +110,6 @@ def test_mhsg_study_runs_on_the_hil_model(models, tmp_path):
     assert abs(c["none"]["mhsg_average_power"]["value"]) < 1e-9
     assert s["operating_point"]["speed"]["value"] == pytest.approx(1000.0, rel=0.01)
     assert "mhsg.w" in open_result(tmp_path / "paper" / "results.nc")
+    # every plot of the study drawn (the desired torque on the controller's 360-value
+    # grid, the trace cylinders' pressures)
+    assert not s.get("plot_errors") and len(s["plots"]) >= 4

@@ -72,8 +72,8 @@ experiment:
             mhsg.tau_ref, mhsg.T_lim, mhsg.P_el, mhsg_cmd.y, battery.SOC, monitor.PcylMax]
 
 # `cdasys run` of a HIL model (models/cda_fast.yaml): the engine without and with the
-# paper's controller (the limit-aware QP needs a set-point of a multiple of 4 n_cyl
-# values per quarter cycle; the HIL's 360 is not)
+# paper's controller (the limit-aware QP needs n, the set-point's values per cycle, a
+# multiple of 4 n_cyl = 16: the detailed model's 1440 is, the HIL's 360 is not)
 study:
   type: mhsg
   controller: mhsg_ctrl

@@ -1,4 +1,4 @@
-"""The tornado plots of the sensitivity study (systems/sensitivity.py):
+"""The tornado plots of the sensitivity study (sensitivity.py):
 
 - tornado_torque_deviation.png: per controller (paper, limit-aware) and the zero-lag
   bound, the TD reduction at the low and high end of each assumption, as bars from the

@@ -27,6 +27,7 @@ from cdasys.solver.simulate import SimulationInterrupted
 from cdasys.solver.store import atomic_path
 
 from ..model import Model, load
+from ..provenance import override_text
 from ..run import simulate_run, write_run
 from .study_bound import GENERATION_EFFICIENCY, bound_gaps, charged_bsfc, study_bound
 
@@ -285,7 +286,8 @@ def run_mhsg_study(path: str | Path, out: Path, overrides: dict[str, Any] | None
     summary = {
         "status": "completed",
         "provenance": {**(none.summary.get("provenance") or {}),
-                       "overrides": {str(k): str(v) for k, v in (overrides or {}).items()}},
+                       "overrides": {str(k): override_text(v)
+                                     for k, v in (overrides or {}).items()}},
         "model": str(path),
         "operating_point": none.operating_point,
         "controllers": {m: {k: _figure(k, v) for k, v in idx.items()}

@@ -53,8 +53,10 @@ def cylinder_pressures(res: Result, out: Path, th: np.ndarray) -> str:
     fig, ax = new_figure()
     deac = _deactivated(res)
     for i in range(1, 5):
-        n = f"cyl{i}.cyl.p"
-        if n in res:
+        # the engine's Cylinder (cyl1.cyl.p) or a cylinder component itself (the HIL
+        # class's PressureTraceCylinder, cyl1.p)
+        n = next((c for c in (f"cyl{i}.cyl.p", f"cyl{i}.p") if c in res), "")
+        if n:
             off = i in deac
             ax.plot(th, _last(res, n) / 1e5, lw=1.0 if off else 1.3, ls="--" if off else "-",
                     label=f"cylinder {i}" + (" (deactivated)" if off else ""))
@@ -119,7 +121,9 @@ def mhsg_torque(results: dict[str, Result], states: dict[str, dict[str, Any]],
         dark, light = PAIRS.get(m, ("#2ca02c", "#98df8a"))
         des = states.get(m, {}).get("desired")
         if des is not None and m == "paper":
-            ax.plot(th, des, color="k", lw=1.0, ls="--", label="desired, Eq. 14")
+            # on the controller's own grid (n values over the cycle: 360 in the HIL class)
+            ax.plot(np.arange(len(des)) * CYCLE / len(des), des, color="k", lw=1.0, ls="--",
+                    label="desired, Eq. 14")
         ax.plot(th, _last(r, "mhsg_cmd.y"), color=light, lw=1.6,
                 label=f"set-point after compensation ({m})")
         ax.plot(th, _last(r, "mhsg.tau_m"), color=dark, lw=1.2, label=f"actual ({m})")

@@ -1,4 +1,4 @@
-"""One point of a sweep, run in a worker process (systems/sweep.py): the model's MHSG
+"""One point of a sweep, run in a worker process (sweep.py): the model's MHSG
 study (or a single run), the reference model's run, and the point's row of the table."""
 
 from __future__ import annotations

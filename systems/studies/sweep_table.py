@@ -1,4 +1,4 @@
-"""The table and maps of a sweep (systems/sweep.py): sweep.csv assembled from the point
+"""The table and maps of a sweep (sweep.py): sweep.csv assembled from the point
 files in grid order, and the paper's Fig. 18 as maps over the first two grid axes."""
 
 from __future__ import annotations
