@@ -6,14 +6,16 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from .sweep import Sweep, _read_point
+if TYPE_CHECKING:       # sweep.py imports this module at its end
+    from .sweep import Sweep
 
 
 def write_table(sweep: Sweep, out: Path) -> Path:
     """sweep.csv: a row per grid point (in grid order), the point's coordinates, each
     controller's indices, the engine's BMEP and BSFC, status and error."""
+    from .sweep import _read_point
     pts = sweep.points()
     recs = [_read_point(out, pt) for pt in pts]
     cols: list[str] = []
@@ -65,6 +67,8 @@ def write_maps(sweep: Sweep, out: Path) -> list[str]:
     import numpy as np
 
     from cdasys.solver.plots import new_figure, save
+
+    from .sweep import _read_point
     pts = sweep.points()
     recs = [_read_point(out, pt) for pt in pts]
     if not any("paper.torque_deviation_reduction" in (r.get("row") or {}) or
