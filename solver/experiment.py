@@ -21,7 +21,7 @@ class Experiment:
     output_interval: float | None = None
     rtol: float = 1e-6
     atol: float = 1e-8
-    solver: str = "auto"         # auto | cvodes | idas
+    solver: str = "auto"         # auto | cvodes | idas | cvode_c (solver/cvode_c.py)
     compiled: bool = False
     domain: str = "time"         # time | crank
     crank: str | None = None     # the crank angle variable, e.g. "crank.phi"

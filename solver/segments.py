@@ -65,6 +65,8 @@ class SegmentIntegration:
     solver_stats: dict[str, int]
     integrator_options: dict[str, Any]
     _integrators: dict[tuple[float, ...], ca.Function]
+    #: the C integrator (experiment.solver cvode_c, solver/cvode_c.py), or None
+    cvode_c: Any = None
 
     # -- integrators ----------------------------------------------------------------
     def integrator(self, grid: np.ndarray) -> ca.Function:
@@ -78,7 +80,9 @@ class SegmentIntegration:
             if self.plugin == "idas":
                 opts["calc_ic"] = True
                 opts.pop("nonlin_conv_coeff", None)
-            I = ca.integrator("segment", self.plugin, self.f, 0.0, list(grid[1:]), opts)
+            # the C path (cvode_c) bisects a failure with CasADi's CVODES
+            plugin = "cvodes" if self.plugin == "cvode_c" else self.plugin
+            I = ca.integrator("segment", plugin, self.f, 0.0, list(grid[1:]), opts)
             if len(self._integrators) > 64:
                 self._integrators.pop(next(iter(self._integrators)))
             self._integrators[key] = I
@@ -149,6 +153,12 @@ class SegmentIntegration:
                 if self.peer is not None:
                     xd, qf, zf = self.peer.integrate(grid, self._dyn_part(state["x"]),
                                                      state["z"], pp)
+                elif self.cvode_c is not None:
+                    xd, qf, st = self.cvode_c.integrate(grid, self._dyn_part(state["x"]),
+                                                        pp)
+                    zf = np.zeros((0, xd.shape[1]))
+                    for k_, v_ in st.items():
+                        self.solver_stats[k_] += v_
                 else:
                     I = self.integrator(grid)
                     xd, qf, zf = self._call(I, self._dyn_part(state["x"]), state["z"], pp)

@@ -132,10 +132,30 @@ class Simulator(SegmentIntegration):
         self.solver_stats: dict[str, int] = dict.fromkeys(SOLVER_STATS, 0)
         self.plugin = exp.solver if exp.solver != "auto" else ("cvodes" if dae.is_ode
                                                                  else "idas")
-        if self.plugin == "cvodes" and not dae.is_ode:
+        if self.plugin in ("cvodes", "cvode_c") and not dae.is_ode:
             raise ValueError("the model has algebraic loops left as algebraic variables "
                              f"({', '.join(dae.z[:4])}): use solver idas or auto")
+        self.cvode_c = self._build_cvode_c() if self.plugin == "cvode_c" else None
         self._interrupts: Any = None
+
+    def _build_cvode_c(self) -> Any:
+        """The C integrator of solver/cvode_c.py, compiled (or loaded) now; without
+        SUNDIALS or a compiler, a warning and CasADi's CVODES."""
+        from .cvode_c import CVodeC
+        from .errors import CompileError
+        c = CVodeC(self.f_sx, self.exp.rtol, self.exp.atol, self.exp.max_num_steps,
+                   INTEGRATOR_DEFAULTS["nonlin_conv_coeff"])
+        t0 = _time.perf_counter()
+        try:
+            if not c.build():
+                log.info("C compile: the CVODE driver (once; cached)")
+        except CompileError as exc:
+            log.warning("experiment.solver cvode_c: %s (%s); integrating with CasADi's "
+                        "CVODES instead", exc.message, exc.hint)
+            self.plugin = "cvodes"
+            return None
+        self.compile_time += _time.perf_counter() - t0
+        return c
 
     def interrupted(self) -> bool:
         return self._interrupts is not None and bool(self._interrupts.hit)

@@ -27,7 +27,7 @@ EXPERIMENT_KEYS = {
     "stop_angle": "rad", "output_angle": "rad", "max_num_steps": "1", "outputs": None,
     "progress": None,
 }
-CHOICES = {"solver": ("auto", "cvodes", "idas"), "domain": ("time", "crank")}
+CHOICES = {"solver": ("auto", "cvodes", "idas", "cvode_c"), "domain": ("time", "crank")}
 #: numeric settings: (lowest allowed, is the lowest allowed itself, highest, whole number)
 RANGES: dict[str, tuple[float, bool, float, bool]] = {
     "output_interval": (0.0, False, math.inf, False),
@@ -265,8 +265,8 @@ def experiment_against_compiled(exp: Experiment, comp: Compiled,
                                f"deg) is not after the start angle of {exp.crank} "
                                f"({math.degrees(comp.dae.x0[k]):g} deg)",
                                _at(exp, "stop_angle") or at)
-    if exp.solver == "cvodes" and not comp.dae.is_ode:
-        raise NetlistError("experiment.solver cvodes cannot take the algebraic loop "
+    if exp.solver in ("cvodes", "cvode_c") and not comp.dae.is_ode:
+        raise NetlistError(f"experiment.solver {exp.solver} cannot take the algebraic loop "
                            f"variables {', '.join(comp.dae.z[:4])}",
                            _at(exp, "solver") or at, "use solver: idas or auto")
     unmatched = [pat for pat in exp.outputs if pat != "*" and

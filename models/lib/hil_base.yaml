@@ -68,6 +68,9 @@ experiment:
   # the detailed model's at 1000 and 3000 rpm, 2 bar (benchmarks/bench_engine.py --hil)
   rtol: 1e-3
   atol: 1e-5
+  # CVODE in C on the compiled functions (solver/cvode_c.py; SUNDIALS from Debian's
+  # libsundials-dev, else CasADi's CVODES with a warning): 2.0 against 4.5 ms a cycle
+  solver: cvode_c
   outputs: [cyl*.p, cyl*.tau, crank.w, brake.tau, output.tau, friction.tau, mhsg.tau_m,
             mhsg.tau_ref, mhsg.T_lim, mhsg.P_el, mhsg_cmd.y, battery.SOC, monitor.PcylMax]
 
