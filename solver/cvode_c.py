@@ -49,6 +49,9 @@ LIBS = ("sundials_cvode", "sundials_nvecserial", "sundials_sunmatrixdense",
 #: above this many states the Newton matrix is sparse (CSC, SUNDIALS's KLU), else dense
 DENSE_MAX = 30
 HEADER = Path("/usr/include/cvode/cvode.h")
+#: one lock per loaded library: its CVODE memory is static, shared by every simulator of
+#: the model in the process (ctypes releases the GIL during the call)
+_LOCKS: dict[str, threading.Lock] = {}
 
 DRIVER = r"""
 #include <cvode/cvode.h>
@@ -168,7 +171,7 @@ class CVodeC:
         self.atol[self.nxd:] = 1e30              # the accounts: out of the error test
         self.key = function_key(self.rhs, "cvode_c" + function_key(self.jac))
         self.lib: Any = None
-        self._mutex = threading.Lock()
+        self._mutex = threading.Lock()       # replaced by the library's in build()
 
     def build(self) -> bool:
         """Compile (once; cached) and load the library. Returns whether it was cached;
@@ -194,6 +197,7 @@ class CVodeC:
                                      ctypes.POINTER(ctypes.c_long)]
         lib.cdasys_cvode.restype = ctypes.c_int
         self.lib = lib
+        self._mutex = _LOCKS.setdefault(str(path), threading.Lock())
         return cached
 
     def _compile(self, path: Path) -> None:
