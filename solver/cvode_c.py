@@ -1,7 +1,7 @@
 """CVODE in C (`experiment.solver: cvode_c`): a segment of an ODE model integrated by
 SUNDIALS's CVODE (6.x; Debian's `libsundials-dev`) in one C call, on the model's
-compiled right-hand side and dense state Jacobian, with no Python and no CasADi between
-the steps.
+compiled right-hand side and state Jacobian, with no Python and no CasADi between the
+steps.
 
 Why: CasADi's CVODES interface spends about 8 us a step beyond the model's own functions
 (it times every call of its integrator's functions with std::clock(), a system call on
@@ -15,8 +15,8 @@ the exact Jacobian (a dense LU up to DENSE_MAX states, above it SUNDIALS's spars
 the Jacobian's pattern with its diagonal), rtol and atol on the scaled states,
 the Newton convergence coefficient 0.01, the same step limit. The accounting integrals
 are integrated as states with an absolute tolerance of 1e30 (out of the error test, as
-CasADi's quadratures without error control) and no influence on the others (their
-Jacobian columns are zero).
+CasADi's quadratures without error control; `experiment.quad_error_control` is not
+offered on this path) and no influence on the others (their Jacobian columns are zero).
 
 Where there is no SUNDIALS library or header, or the compiler fails, the simulator says
 so once and integrates with CasADi's CVODES (`available`, `CVodeC.build`).
@@ -28,6 +28,7 @@ libraries; calls into it are serialised (its CVODE memory is the library's).
 from __future__ import annotations
 
 import ctypes
+import logging
 import os
 import subprocess
 import tempfile
@@ -186,6 +187,9 @@ class CVodeC:
             locks.mkdir(exist_ok=True)
             with _lock(locks / f"cvodec-{self.key}.lock"):
                 if not path.exists():
+                    logging.getLogger("cdasys").info(
+                        "C compile: the CVODE driver and the model's functions (once; "
+                        "cached under %s)", cache_dir())
                     self._compile(path)
         # its own SUNDIALS before the process's: CasADi's plugins carry an older
         # CVODES under the same names

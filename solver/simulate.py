@@ -147,8 +147,7 @@ class Simulator(SegmentIntegration):
                    INTEGRATOR_DEFAULTS["nonlin_conv_coeff"])
         t0 = _time.perf_counter()
         try:
-            if not c.build():
-                log.info("C compile: the CVODE driver (once; cached)")
+            c.build()
         except CompileError as exc:
             log.warning("experiment.solver cvode_c: %s (%s); integrating with CasADi's "
                         "CVODES instead", exc.message, exc.hint)
