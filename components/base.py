@@ -56,6 +56,7 @@ from .connectors import (
     Potential,
     Stream,
     TranslationalFlange,
+    class_members,
 )
 from .declarations import (
     REQUIRED,
@@ -135,11 +136,7 @@ class Component:
 
     def __init_subclass__(cls, **kw: Any) -> None:
         super().__init_subclass__(**kw)
-        decls: dict[str, Declaration] = {}
-        for base in reversed(cls.__mro__):
-            for k, v in vars(base).items():
-                if isinstance(v, Declaration):
-                    decls[k] = v
+        decls: dict[str, Declaration] = class_members(cls, Declaration)
         for k in decls:
             if k in RESERVED or k.startswith("_"):
                 raise ComponentError(f"{cls.__name__}.{k}: '{k}' is reserved for the "

@@ -11,6 +11,18 @@ from typing import Any, ClassVar
 # --------------------------------------------------------------------------- connectors
 
 
+def class_members(cls: type, kind: type) -> dict[str, Any]:
+    """The class attributes of type `kind` of cls and its bases, by name, a subclass's
+    overriding its base's, in declaration order from the root of the hierarchy (a
+    connector's fields, a component's declarations)."""
+    out: dict[str, Any] = {}
+    for base in reversed(cls.__mro__):
+        for k, v in vars(base).items():
+            if isinstance(v, kind):
+                out[k] = v
+    return out
+
+
 @dataclass(frozen=True)
 class Field:
     """One variable of a connector: its role, unit and size."""
@@ -43,12 +55,7 @@ class Connector:
 
     def __init_subclass__(cls, **kw: Any) -> None:
         super().__init_subclass__(**kw)
-        fs: dict[str, Field] = {}
-        for base in reversed(cls.__mro__):
-            for k, v in vars(base).items():
-                if isinstance(v, Field):
-                    fs[k] = v
-        cls.fields = fs
+        cls.fields = class_members(cls, Field)
 
 
 class Flange(Connector):
