@@ -41,7 +41,7 @@ from .closed_cycle import (
     MULTIPLIERS,
     splice,
 )
-from .fit import BOUNDS, Problem, _fit, task_full  # noqa: F401  (BOUNDS: the ranges)
+from .fit import Problem, _fit, task_full
 from .parallel import Workers
 from .pressure_data import PressureData, PressurePoint
 
