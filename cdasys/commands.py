@@ -161,8 +161,11 @@ def _run_study(args: argparse.Namespace, model: Any) -> int:
     if unconv:
         print(f"  warning: not converged ({', '.join(unconv)}): the indices are of a cycle "
               "still changing; give more experiment.cycles")
-    print("  paper (1000 rpm, 2 bar): TD -98 %, PP -26 %, 3.54 kW; (3000 rpm, 2 bar): "
-          "TD -38 %, PP -10 %, 6.9 kW")
+    print("  paper " + "; ".join(
+        f"({p['speed']['value']:g} rpm, {p['BMEP']['value']:g} bar): "
+        f"TD -{100 * p['torque_deviation_reduction']:.0f} %, "
+        f"PP -{100 * p['peak_to_peak_reduction']:.0f} %, "
+        f"{p['mhsg_average_power']['value']:g} kW" for p in s.get("paper_results", [])))
     print(f"  {time.perf_counter() - t0:.1f} s; wrote {out}/summary.json, "
           f"{len(s.get('plots', []))} plots, and a run folder per controller")
     return 0
