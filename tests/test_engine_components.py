@@ -326,3 +326,46 @@ def test_three_way_valve_branches_and_leak(leak):
     else:
         ref_a = -isentropic_mass_flow(Cd * leak, 1.01e5, 800, 0.73e5, g, Rg)
         assert r["dut.m_a"][-1] == pytest.approx(ref_a, rel=1e-6)
+
+
+def test_chen_flynn_defaults_are_the_fit_to_the_published_friction_model():
+    """The Chen-Flynn coefficients of the engine and of the MHSG controller's estimate
+    are one set, the least-squares fit to Sandoval and Heywood's model (SAE
+    2003-01-0725) of the paper's engine, re-derived here; the form holds that model
+    within 0.05 bar over 1000-4000 rpm and intake pressures of 0.3-1.0 bar."""
+    from cdasys.components.engine.crank import ChenFlynnFriction
+    from cdasys.components.engine.friction_model import (
+        CHEN_FLYNN,
+        ENGINE_DESIGN,
+        PEAK_PER_INTAKE,
+        fit_chen_flynn,
+        sandoval_heywood_fmep,
+    )
+    from cdasys.components.mhsg.controller import MHSGController
+    fit = fit_chen_flynn()
+    assert fit == pytest.approx(CHEN_FLYNN, rel=5e-4)
+    for cls in (ChenFlynnFriction, MHSGController):
+        assert tuple(getattr(cls, k).default for k in ("C0", "C1", "C2", "C3")) == CHEN_FLYNN
+    N, P = np.meshgrid(np.linspace(1000, 4000, 13) * 2 * math.pi / 60,
+                       np.linspace(0.3e5, 1.0e5, 8))
+    ref = sandoval_heywood_fmep(ENGINE_DESIGN, N, P)["total"]
+    c0, c1, c2, c3 = CHEN_FLYNN
+    cf = c0 + c1 * PEAK_PER_INTAKE * P + c2 * N + c3 * N * N
+    assert np.max(np.abs(cf - ref)) < 0.05e5
+
+
+def test_sandoval_heywood_friction_of_a_1_6_l_engine_is_in_the_published_range():
+    """The model's rubbing and accessory FMEP of the paper's engine: each term positive,
+    rising with speed and with intake pressure, and the total in the bands of the
+    independent review (issue 15) at part load: 0.6-1.0 bar at 1000 rpm, 0.75-1.25 bar
+    at 3000 rpm (Patton, Nitschke and Heywood, SAE 890836, less the ~25 % of recent
+    engines: Sandoval and Heywood, SAE 2003-01-0725; Heywood 1988 Sec. 13.5)."""
+    from cdasys.components.engine.friction_model import ENGINE_DESIGN, sandoval_heywood_fmep
+    w = np.array([1000.0, 2000.0, 3000.0, 4000.0]) * 2 * math.pi / 60
+    f = sandoval_heywood_fmep(ENGINE_DESIGN, w, 0.4e5)
+    assert all(np.all(v > 0) for v in f.values())
+    assert np.all(np.diff(f["total"]) > 0)
+    assert np.all(sandoval_heywood_fmep(ENGINE_DESIGN, w, 0.8e5)["total"] > f["total"])
+    assert 0.6e5 <= f["total"][0] <= 1.0e5 and 0.75e5 <= f["total"][2] <= 1.25e5
+    with pytest.raises(ValueError, match="valvetrain"):
+        type(ENGINE_DESIGN)(**{**ENGINE_DESIGN.__dict__, "valvetrain": "desmo"})

@@ -71,14 +71,13 @@ BANDS = {
     ("2000rpm_6bar", "spark"): (14.0, 28.0),
 }
 
-#: the bands the engine misses today (2026-12-20, combustion efficiency 0.95, the
-#: lumped exhaust walls, the published valve curve), with what it gives there
+#: the bands the engine misses today (2026-12-25, combustion efficiency 0.95, the
+#: lumped exhaust walls, the published valve curve, the Chen-Flynn fit to Sandoval and
+#: Heywood's friction), with what it gives there
 MISSES = {
-    ("3000rpm_2bar", "FMEP"): "1.67 bar (Chen-Flynn coefficients without a published source)",
-    ("3000rpm_2bar", "burn_10_90"): "37.1 deg",
+    ("3000rpm_2bar", "burn_10_90"): "37.6-38.0 deg",
     ("3000rpm_2bar", "spark"): "MBT at 50.5 deg",
-    ("2000rpm_6bar", "FMEP"): "1.32 bar (Chen-Flynn coefficients without a published source)",
-    ("2000rpm_6bar", "burn_10_90"): "30.1 deg",
+    ("2000rpm_6bar", "burn_10_90"): "30.2 deg",
     ("2000rpm_6bar", "spark"): "MBT at 37.5 deg",
 }
 
@@ -143,6 +142,21 @@ def test_in_the_range_of_a_real_engine(point_runs, point, quantity, lo, hi):
     else:
         values = [s["engine"][quantity]["value"]]
     assert all(lo <= v <= hi for v in values), values
+
+
+@pytest.mark.parametrize("point", POINTS)
+def test_the_friction_is_the_published_model_s(point_runs, point):
+    """The engine's Chen-Flynn FMEP (fitted once to Sandoval and Heywood's model, SAE
+    2003-01-0725, over its map) is within 0.05 bar of that model at the run's own speed
+    and manifold pressure."""
+    import math
+
+    from cdasys.components.engine.friction_model import ENGINE_DESIGN, sandoval_heywood_fmep
+    e = point_runs[point]["engine"]
+    p = sum(v["value"] for v in e["MAP"].values()) / len(e["MAP"]) * 1e5
+    w = e["speed"]["value"] * 2 * math.pi / 60
+    ref = float(sandoval_heywood_fmep(ENGINE_DESIGN, w, p)["total"]) / 1e5
+    assert e["FMEP"]["value"] == pytest.approx(ref, abs=0.05)
 
 
 @pytest.mark.parametrize("point", POINTS)

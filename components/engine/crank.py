@@ -6,6 +6,7 @@ import math
 
 from .. import fn
 from ..base import Component, Flange, Parameter, Port, RealInput, Variable, der, eq
+from .friction_model import CHEN_FLYNN
 
 
 class ChenFlynnFriction(Component):
@@ -19,10 +20,12 @@ class ChenFlynnFriction(Component):
 
     PcylMax (the cycle's peak cylinder pressure) and N (the cycle's mean speed) are
     inputs, held from the last cycle by a CycleMonitor; the torque is a cycle mean
-    (paper Eq. 12). The default coefficients are illustrative values for a 1.6 L SI
-    engine, to be calibrated (unverified): 0.5 bar + 0.005 PcylMax + 2e-4 bar/rpm N +
-    5e-8 bar/rpm^2 N^2 (0.85 bar at 1000 rpm and 20 bar peak pressure, 1.65 bar at 3000 rpm;
-    the order of Heywood 1988 Fig. 13-12 for small SI engines).
+    (paper Eq. 12). The default coefficients (friction_model.CHEN_FLYNN) are the
+    least-squares fit of this form to Sandoval and Heywood's friction model (SAE
+    2003-01-0725) of the paper's engine over 1000-4000 rpm and intake pressures of
+    0.3-1.0 bar (components/engine/friction_model.py): 0.549 bar + 0.00322 PcylMax +
+    0.0965 bar N/(1000 rpm) + 0.0164 bar (N/(1000 rpm))^2, within 0.04 bar of the model
+    there (0.74 bar at 1000 rpm and a 23 bar peak, 1.07 bar at 3000 rpm and 26 bar).
 
     Parameters:
         V_d [m^3]: engine displacement (all cylinders)
@@ -32,11 +35,10 @@ class ChenFlynnFriction(Component):
     #: set from the netlist's engine: section (the cylinders' displacement) unless given
     engine_parameters = {"V_d": "displacement"}
     V_d = Parameter("m^3", description="engine displacement", min=0.0, min_inclusive=False)
-    C0 = Parameter("Pa", 0.5e5, "constant friction MEP")
-    C1 = Parameter("1", 0.005, "coefficient of the peak cylinder pressure")
-    C2 = Parameter("Pa*s/rad", 0.2e5 / (1000 * 2 * math.pi / 60), "coefficient of speed")
-    C3 = Parameter("Pa*s^2/rad^2", 0.05e5 / (1000 * 2 * math.pi / 60) ** 2,
-                   "coefficient of speed squared")
+    C0 = Parameter("Pa", CHEN_FLYNN[0], "constant friction MEP")
+    C1 = Parameter("1", CHEN_FLYNN[1], "coefficient of the peak cylinder pressure")
+    C2 = Parameter("Pa*s/rad", CHEN_FLYNN[2], "coefficient of speed")
+    C3 = Parameter("Pa*s^2/rad^2", CHEN_FLYNN[3], "coefficient of speed squared")
     w_small = Parameter("rad/s", 1.0, "speed below which the friction fades to zero")
     PcylMax = RealInput("Pa", "peak cylinder pressure of the last cycle", default=20e5)
     N_mean = RealInput("rad/s", "mean crank speed of the last cycle", default=104.7)

@@ -10,6 +10,7 @@ import numpy as np
 from scipy.linalg import lapack
 
 from ..base import ComponentError, Parameter, RealInput, SampledBlock, TableOutput
+from ..engine.friction_model import CHEN_FLYNN
 from ..engine.schedule import SCHEDULE_ENGINE_PARAMETERS, FiringScheduleParameters, firing_peak_mean
 from .indices import firing_mean, firing_shift, shift_phase
 from .prediction import predict
@@ -504,11 +505,11 @@ class MHSGController(FiringScheduleParameters, SampledBlock):
     m_rec = Parameter("kg", 0.0, "reciprocating mass per cylinder in the estimate")
     I_eff = Parameter("kg*m^2", 0.12, "effective inertia of the crank (Eq. 10)")
     V_d = Parameter("m^3", 1.58e-3, "engine displacement")
-    C0 = Parameter("Pa", 0.5e5, "Chen-Flynn constant")
-    C1 = Parameter("1", 0.005, "Chen-Flynn coefficient of PcylMax")
-    C2 = Parameter("Pa*s/rad", 0.2e5 / (1000 * 2 * math.pi / 60), "Chen-Flynn speed")
-    C3 = Parameter("Pa*s^2/rad^2", 0.05e5 / (1000 * 2 * math.pi / 60) ** 2,
-                   "Chen-Flynn speed squared")
+    # the engine's friction (ChenFlynnFriction): the same coefficients
+    C0 = Parameter("Pa", CHEN_FLYNN[0], "Chen-Flynn constant")
+    C1 = Parameter("1", CHEN_FLYNN[1], "Chen-Flynn coefficient of PcylMax")
+    C2 = Parameter("Pa*s/rad", CHEN_FLYNN[2], "Chen-Flynn speed")
+    C3 = Parameter("Pa*s^2/rad^2", CHEN_FLYNN[3], "Chen-Flynn speed squared")
     ratio = Parameter("1", 2.67, "pulley ratio")
     T_max = Parameter("N*m", 100.0, "MHSG torque limit")
     P_max = Parameter("W", 10e3, "MHSG power limit")

@@ -38,10 +38,11 @@ study:
       source: >
         FMEP of 1.4-1.6 l four-valve SI engines at 1000-2000 rpm, part load: about
         0.6-1.0 bar (Heywood, Internal Combustion Engine Fundamentals, 2nd ed. 2018,
-        ch. 13; Sandoval and Heywood, SAE 2003-01-0725). With the other terms (0.35 bar
-        at 1000 rpm) C0 0.3-0.7 bar spans FMEP 0.65-1.05 bar.
-      low: {friction.C0: 0.3 bar, mhsg_ctrl.C0: 0.3 bar}
-      high: {friction.C0: 0.7 bar, mhsg_ctrl.C0: 0.7 bar}
+        ch. 13; Sandoval and Heywood, SAE 2003-01-0725, whose model the default C0
+        0.549 bar is fitted to: components/engine/friction_model.py). With the other
+        terms (about 0.18 bar at 1000 rpm in CDA) C0 0.42-0.82 bar spans FMEP 0.6-1.0 bar.
+      low: {friction.C0: 0.42 bar, mhsg_ctrl.C0: 0.42 bar}
+      high: {friction.C0: 0.82 bar, mhsg_ctrl.C0: 0.82 bar}
     C_DE:
       description: dilution effect multiplier of the turbulent flame model (both firing cylinders)
       source: >
