@@ -129,6 +129,8 @@ def check_sections(doc: LDict) -> None:
             hint = did_you_mean(k, TOP_KEYS) or f"sections: {', '.join(sorted(TOP_KEYS))}"
             if k == "outputs":
                 hint = "write it under experiment: {outputs: [...]}"
+            elif k in ("model", "grid") and "grid" in doc:
+                hint = "this is a sweep (model: and grid:): run it with cdasys sweep FILE"
             raise NetlistError(f"unknown section '{clip(k)}'", where_of(doc, k), hint)
     ext = doc.get("extends")
     if ext is not None and not isinstance(ext, str) and not (

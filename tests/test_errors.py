@@ -45,6 +45,12 @@ def test_unknown_component_type(cli, netlist):
                 "did you mean 'Inertia'")
 
 
+def test_a_sweep_given_to_run_says_to_sweep_it(cli, netlist):
+    """`cdasys run` on a sweep file (model: and grid:) names the command that runs it."""
+    f = netlist("map.yaml", "model: base.yaml\ngrid:\n  speed: \"[1000, 2000] rpm\"\n")
+    check_error(cli("run", str(f)), "map.yaml:1", "unknown section 'model'", "cdasys sweep")
+
+
 def test_unknown_port(cli, netlist):
     f = netlist("bad.yaml", GOOD.replace("J1.flange_a]", "J1.flange_c]"))
     check_error(cli("check", str(f)), "bad.yaml:5", "has no port 'flange_c'", "flange_a")

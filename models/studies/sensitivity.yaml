@@ -40,9 +40,10 @@ study:
         0.6-1.0 bar (Heywood, Internal Combustion Engine Fundamentals, 2nd ed. 2018,
         ch. 13; Sandoval and Heywood, SAE 2003-01-0725, whose model the default C0
         0.549 bar is fitted to: components/engine/friction_model.py). With the other
-        terms (about 0.18 bar at 1000 rpm in CDA) C0 0.42-0.82 bar spans FMEP 0.6-1.0 bar.
-      low: {friction.C0: 0.42 bar, mhsg_ctrl.C0: 0.42 bar}
-      high: {friction.C0: 0.82 bar, mhsg_ctrl.C0: 0.82 bar}
+        terms (0.235 bar in CDA at 1000 rpm, 2 bar: FMEP 0.784 bar, measured 2026-12-25)
+        C0 0.37-0.77 bar spans FMEP 0.6-1.0 bar.
+      low: {friction.C0: 0.37 bar, mhsg_ctrl.C0: 0.37 bar}
+      high: {friction.C0: 0.77 bar, mhsg_ctrl.C0: 0.77 bar}
     C_DE:
       description: dilution effect multiplier of the turbulent flame model (both firing cylinders)
       source: >
