@@ -102,8 +102,8 @@ ENGINE_DESIGN = FrictionDesign(
 
 #: the peak cylinder pressure over the intake manifold pressure of the paper's engine
 #: at its MBT spark, which carries the gas-loading term (Eq. 9.b, in p_i) into the
-#: Chen-Flynn form (in PcylMax): 61-73 in models/normal.yaml at 1000 rpm / 2 bar,
-#: 3000 rpm / 2 bar and 2000 rpm / 6 bar (measured 2026-12-25)
+#: Chen-Flynn form (in PcylMax): 59-72 in models/normal.yaml at 1000 rpm / 2 bar,
+#: 3000 rpm / 2 bar and 2000 rpm / 6 bar with these coefficients (measured 2026-12-25)
 PEAK_PER_INTAKE = 65.0
 
 
