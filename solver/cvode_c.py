@@ -21,6 +21,12 @@ offered on this path) and no influence on the others (their Jacobian columns are
 Where there is no SUNDIALS library or header, or the compiler fails, the simulator says
 so once and integrates with CasADi's CVODES (`available`, `CVodeC.build`).
 
+The run-time outputs (the signals the blocks and events read) are compiled into the
+same library and evaluated in the C loop at every output point, from the integrator's
+state, the accounts' start values and the segment's time map: the simulator then needs
+no compiled map call per segment (the HIL model: 2.95 against 3.15 ms a cycle, the
+median of 720 cycles alternating in one process, 2026-12-25).
+
 One library per model, cached under the hash of its functions beside the other compiled
 libraries; calls into it are serialised (its CVODE memory is the library's).
 """
@@ -65,6 +71,7 @@ DRIVER = r"""
 typedef long long casadi_int;
 int cdasys_rhs(const double** arg, double** res, casadi_int* iw, double* w, int mem);
 int cdasys_jac(const double** arg, double** res, casadi_int* iw, double* w, int mem);
+int cdasys_out(const double** arg, double** res, casadi_int* iw, double* w, int mem);
 #define NX @NX@
 static const double* P;
 static double W[@NW@ + 1];
@@ -96,11 +103,16 @@ static int jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void* u,
 }
 static SUNContext ctx; static void* cv = NULL; static N_Vector y, av;
 static SUNMatrix A; static SUNLinearSolver LS;
+#define NOUT @NOUT@
 /* x0 (NX), p, the output points tout[0..n-1] (0 < ... <= 1), xout (n x NX);
-   stats: steps, rhs evaluations, Newton matrix set-ups, Newton iterations */
+   stats: steps, rhs evaluations, Newton matrix set-ups, Newton iterations; with rout,
+   the run-time outputs (n x NOUT) at the output points, of (state, xq0, pout, d, tau,
+   tinfo): the start values of the accounts, the outputs' parameters, the held values,
+   the output point and the segment's time map */
 int cdasys_cvode(const double* x0, const double* p, int n, const double* tout,
                  double* xout, double rtol, const double* atol, double conv,
-                 long max_steps, long* stats) {
+                 long max_steps, long* stats, const double* xq0, const double* pout,
+                 const double* d, const double* tinfo, double* rout) {
   P = p;
   if (!cv) {
     if (SUNContext_Create(NULL, &ctx)) return -100;
@@ -126,6 +138,11 @@ int cdasys_cvode(const double* x0, const double* p, int n, const double* tout,
     flag = CVode(cv, tout[k], y, &t, CV_NORMAL);
     if (flag < 0) break;
     memcpy(xout + k * NX, N_VGetArrayPointer(y), NX * sizeof(double));
+    if (NOUT && rout) {   /* ARG, RES: of the functions' sizes (nested calls' space) */
+      ARG[0] = N_VGetArrayPointer(y); ARG[1] = xq0; ARG[2] = pout; ARG[3] = d;
+      ARG[4] = tout + k; ARG[5] = tinfo; RES[0] = rout + k * NOUT;
+      if (cdasys_out(ARG, RES, IW, W, 0)) { flag = -104; break; }
+    }
   }
   long v;
   CVodeGetNumSteps(cv, &v); stats[0] = v;
@@ -148,7 +165,8 @@ class CVodeC:
     integrator call, (x at the grid points after the first, the quadratures' increments)."""
 
     def __init__(self, f_sx: ca.Function, rtol: float, atol: float, max_steps: int,
-                 conv: float):
+                 conv: float, out_run: ca.Function | None = None,
+                 layout: tuple[list[int], list[int], int, bool] | None = None):
         self.nxd = f_sx.sparsity_in(1).nnz()
         self.nq = f_sx.sparsity_out(2).nnz()
         self.n = self.nxd + self.nq
@@ -167,12 +185,39 @@ class CVodeC:
         else:
             J = ca.densify(J)
         self.jac = ca.Function("cdasys_jac", [x, p], [J], {"cse": True})
+        self.out = self._outputs(x, out_run, layout)
+        self.n_out = self.out.sparsity_out(0).nnz()
         self.rtol, self.conv, self.max_steps = float(rtol), float(conv), int(max_steps)
         self.atol = np.full(self.n, float(atol))
         self.atol[self.nxd:] = 1e30              # the accounts: out of the error test
-        self.key = function_key(self.rhs, "cvode_c" + function_key(self.jac))
+        self.key = function_key(self.rhs, "cvode_c" + function_key(self.jac)
+                                + function_key(self.out))
         self.lib: Any = None
         self._mutex = threading.Lock()       # replaced by the library's in build()
+
+    def _outputs(self, x: ca.SX, out_run: ca.Function | None,
+                 layout: tuple[list[int], list[int], int, bool] | None) -> ca.Function:
+        """The run-time outputs (the simulator's out_run: (x, z, p_out, d, t) -> signals)
+        as a function of the integrator's state, evaluated in the C loop at every output
+        point: the model's states from it (dynamic ones and time, the accounts as their
+        start values xq0 plus the increments), and t the time state (crank domain) or
+        tinfo[0] + tau tinfo[1] (time domain). Without out_run, no outputs."""
+        xq0 = ca.SX.sym("xq0", self.nq)
+        pout = ca.SX.sym("pout", out_run.sparsity_in(2).nnz() if out_run else 0)
+        d = ca.SX.sym("d", out_run.sparsity_in(3).nnz() if out_run else 0)
+        tau, tinfo = ca.SX.sym("tau"), ca.SX.sym("tinfo", 2)
+        ins = [x, xq0, pout, d, tau, tinfo]
+        if out_run is None or layout is None or out_run.sparsity_out(0).nnz() == 0:
+            return ca.Function("cdasys_out", ins, [ca.SX(0, 1)])
+        dyn, quad, nx, crank = layout
+        xs = [ca.SX(0)] * nx
+        for i, k in enumerate(dyn):
+            xs[k] = x[i]
+        for j, k in enumerate(quad):
+            xs[k] = xq0[j] + x[self.nxd + j]
+        t = x[len(dyn)] if crank else tinfo[0] + tau * tinfo[1]
+        res = out_run(ca.vertcat(*xs), ca.SX(out_run.sparsity_in(1)), pout, d, t)
+        return ca.Function("cdasys_out", ins, [res], {"cse": True})
 
     def build(self) -> bool:
         """Compile (once; cached) and load the library. Returns whether it was cached;
@@ -198,7 +243,7 @@ class CVodeC:
         D = ctypes.POINTER(ctypes.c_double)
         lib.cdasys_cvode.argtypes = [D, D, ctypes.c_int, D, D, ctypes.c_double, D,
                                      ctypes.c_double, ctypes.c_long,
-                                     ctypes.POINTER(ctypes.c_long)]
+                                     ctypes.POINTER(ctypes.c_long), D, D, D, D, D]
         lib.cdasys_cvode.restype = ctypes.c_int
         self.lib = lib
         self._mutex = _LOCKS.setdefault(str(path), threading.Lock())
@@ -206,23 +251,24 @@ class CVodeC:
 
     def _compile(self, path: Path) -> None:
         cc = os.environ.get("CC", "gcc")
+        fs = (self.rhs, self.jac, self.out)
         if self.sparse:
             colind, row = self.pattern.colind(), self.pattern.row()
         else:
             colind, row = [0] * (self.n + 1), [0]
         sizes = {"@SPARSE@": int(self.sparse), "@NNZ@": len(row),
                  "@COLIND@": ", ".join(map(str, colind)), "@ROW@": ", ".join(map(str, row)),
-                 "@NX@": self.n, "@NW@": max(self.rhs.sz_w(), self.jac.sz_w()),
-                 "@NIW@": max(self.rhs.sz_iw(), self.jac.sz_iw()),
-                 "@NARG@": max(self.rhs.sz_arg(), self.jac.sz_arg()),
-                 "@NRES@": max(self.rhs.sz_res(), self.jac.sz_res())}
+                 "@NX@": self.n, "@NOUT@": self.n_out,
+                 "@NW@": max(f.sz_w() for f in fs), "@NIW@": max(f.sz_iw() for f in fs),
+                 "@NARG@": max(f.sz_arg() for f in fs),
+                 "@NRES@": max(f.sz_res() for f in fs)}
         src = DRIVER
         for k, v in sizes.items():
             src = src.replace(k, str(v))
         with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
             cg = ca.CodeGenerator("model.c", {"with_header": False})
-            cg.add(self.rhs)
-            cg.add(self.jac)
+            for f in fs:
+                cg.add(f)
             cg.generate(tmp + os.sep)
             Path(tmp, "driver.c").write_text(src)
             out = Path(tmp) / "lib.so"
@@ -238,11 +284,14 @@ class CVodeC:
                                    hint="install gcc and libsundials-dev") from exc
             os.replace(out, path)
 
-    def integrate(self, grid: np.ndarray, x0: np.ndarray, pp: np.ndarray
-                  ) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
+    def integrate(self, grid: np.ndarray, x0: np.ndarray, pp: np.ndarray,
+                  run: tuple[np.ndarray, np.ndarray, np.ndarray, list[float]] | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, dict[str, int], np.ndarray | None]:
         """States (dynamic ones and time, nxd x points) and the accounts' increments
-        (nq x points) at grid[1:], and the integrator's counters; RuntimeError with
-        CVODE's flag when it fails."""
+        (nq x points) at grid[1:], the integrator's counters, and with `run` (the
+        accounts' start values, the outputs' parameters, the held values, the time map)
+        the run-time outputs (n_out x points; else None); RuntimeError with CVODE's flag
+        when it fails."""
         tout = np.ascontiguousarray(grid[1:], dtype=float)
         n_pts = len(tout)
         xa = np.zeros(self.n)
@@ -251,17 +300,24 @@ class CVodeC:
         xout = np.empty((n_pts, self.n))
         stats = (ctypes.c_long * 4)()
         D = ctypes.POINTER(ctypes.c_double)
+        rout = None
+        extra: list[Any] = [None] * 5
+        if run is not None and self.n_out:
+            rout = np.empty((n_pts, self.n_out))
+            keep = [np.ascontiguousarray(a, dtype=float) for a in run]
+            extra = [a.ctypes.data_as(D) for a in keep] + [rout.ctypes.data_as(D)]
         with self._mutex:
             rc = self.lib.cdasys_cvode(xa.ctypes.data_as(D), pp.ctypes.data_as(D), n_pts,
                                        tout.ctypes.data_as(D), xout.ctypes.data_as(D),
                                        self.rtol, self.atol.ctypes.data_as(D), self.conv,
-                                       self.max_steps, stats)
+                                       self.max_steps, stats, *extra)
         counters = dict(zip(("nsteps", "nfevals", "nlinsetups", "nniters"),
                             (int(v) for v in stats)))
         if rc != 0:
             raise RuntimeError(f"CVODE (C) failed: flag {rc} (CV_ flags: "
                                "sundials/cvode/cvode.h)")
-        return xout[:, :self.nxd].T, xout[:, self.nxd:].T, counters
+        return (xout[:, :self.nxd].T, xout[:, self.nxd:].T, counters,
+                None if rout is None else rout.T)
 
 
 __all__ = ["CVodeC", "available"]

@@ -67,6 +67,9 @@ class SegmentIntegration:
     _integrators: dict[tuple[float, ...], ca.Function]
     #: the C integrator (experiment.solver cvode_c, solver/cvode_c.py), or None
     cvode_c: Any = None
+    #: the run-time outputs of the segment just integrated by it (else None)
+    _run_c: np.ndarray | None = None
+    _p_out: np.ndarray
 
     # -- integrators ----------------------------------------------------------------
     def integrator(self, grid: np.ndarray) -> ca.Function:
@@ -154,8 +157,10 @@ class SegmentIntegration:
                     xd, qf, zf = self.peer.integrate(grid, self._dyn_part(state["x"]),
                                                      state["z"], pp)
                 elif self.cvode_c is not None:
-                    xd, qf, st = self.cvode_c.integrate(grid, self._dyn_part(state["x"]),
-                                                        pp)
+                    # the run-time outputs at the output points too, in the same C call
+                    run = (state["x"][self.quad], self._p_out, state["d"], extra)
+                    xd, qf, st, self._run_c = self.cvode_c.integrate(
+                        grid, self._dyn_part(state["x"]), pp, run)
                     zf = np.zeros((0, xd.shape[1]))
                     for k_, v_ in st.items():
                         self.solver_stats[k_] += v_

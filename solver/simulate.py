@@ -98,6 +98,8 @@ class Simulator(SegmentIntegration):
         seg = segment_functions(dae, exp.domain, exp.crank)
         outs = [output_function(dae, self.run_names, "cdasys_out_run"),
                 output_function(dae, self.selected, "cdasys_out_all")]
+        #: the run-time outputs, symbolic (the C integrator evaluates them in its loop)
+        self._out_run_sym = outs[0]
         self.build_time = _time.perf_counter() - t0
         #: size of the right-hand side (instructions of the function the Newton
         #: iteration evaluates) and of the accounting integrals
@@ -144,7 +146,8 @@ class Simulator(SegmentIntegration):
         from .cvode_c import CVodeC
         from .errors import CompileError
         c = CVodeC(self.f_sx, self.exp.rtol, self.exp.atol, self.exp.max_num_steps,
-                   INTEGRATOR_DEFAULTS["nonlin_conv_coeff"])
+                   INTEGRATOR_DEFAULTS["nonlin_conv_coeff"], self._out_run_sym,
+                   (self.dyn, self.quad, len(self.dae.x), self.exp.domain == "crank"))
         t0 = _time.perf_counter()
         try:
             c.build()
@@ -278,10 +281,11 @@ class Simulator(SegmentIntegration):
                 grid = np.concatenate([[0.0], (pts - cur) / (b - cur), [1.0]])
                 extra = [b - cur, 0.0] if crank else [cur, b - cur]
                 d_seg = state["d"].copy()
+                self._run_c = None
                 xs, zs = self._integrate(grid, state, p, extra, cur, b, t_cur)
                 ts = xs[-1] if crank else cur + grid[1:] * (b - cur)
                 self._store(cur + grid[1:] * (b - cur), np.asarray(ts).ravel(), xs, zs,
-                            d_seg)
+                            d_seg, run_c=self._run_c)
                 if self.events:     # the checks the segment passed, before its bounds
                     self._checks(cur, vals, s0, step_out)
                 # variable bounds (Variable min/max), solver/bounds.py: the one hook
@@ -333,9 +337,13 @@ class Simulator(SegmentIntegration):
         return self._result()
 
     def _store(self, s: np.ndarray, t: np.ndarray, xs: np.ndarray, zs: np.ndarray,
-               d: np.ndarray, run: bool = True) -> None:
+               d: np.ndarray, run: bool = True, run_c: np.ndarray | None = None) -> None:
+        """Keep a segment's points; with `run`, its run-time outputs: those the C
+        integrator computed in its loop (`run_c`), else one compiled call here."""
         seg = {"s": s, "t": t, "x": xs, "z": zs, "d": d}
-        if run:
+        if run and run_c is not None and run_c.shape == (len(self.run_names), len(s)):
+            seg["run"] = run_c
+        elif run:
             t_o = _time.perf_counter()
             seg["run"] = self.out_run(xs[:len(self.dae.x)], zs, self._p_out, d, t)
             self.split["outputs"] += _time.perf_counter() - t_o

@@ -81,6 +81,65 @@ def test_the_hil_model_runs_as_with_casadi(models, caplog):
         assert a[name][-1] == pytest.approx(b[name][-1], rel=1e-7), name
 
 
+def test_the_c_loop_s_run_time_outputs_are_the_compiled_map_s(models, caplog):
+    """On the C path the signals the blocks read (pressures, speed, the monitor's
+    outputs) are computed in the integrator's loop from its state, the accounts' start
+    values and the segment's time map: exactly what the compiled map gives from the
+    stored states, at every point of every segment, in the crank domain and in time."""
+    caplog.set_level(logging.WARNING, logger="cdasys")
+    sim = cdasys.load(models / "cda_fast.yaml", {"experiment.cycles": 3}) \
+        .simulator(progress=False)
+    _path(sim, caplog)
+    sim.run()
+    _same_run_outputs(sim)
+
+
+PI_LOOP = """
+components:
+  setpoint: {type: Step, params: {height: 100 rad/s, start_time: 0.05 s}}
+  pi: {type: DiscretePI, params: {period: 10 ms, k: 0.4 N*m*s/rad, Ti: 0.15 s,
+                                 u_unit: rad/s, y_unit: N*m}}
+  motor: {type: Torque}
+  J: {type: Inertia, params: {J: 0.2 kg*m^2}}
+  load: {type: Damper, params: {d: 0.05 N*m*s/rad}}
+  ground: {type: Fixed}
+  speed: {type: SpeedSensor}
+connections:
+  - [setpoint.y, pi.u_s]
+  - [speed.w, pi.u_m]
+  - [pi.y, motor.tau]
+  - [motor.flange, J.flange_a, speed.flange]
+  - [J.flange_b, load.flange_a]
+  - [load.flange_b, ground.flange]
+experiment: {stop_time: 0.4 s, output_interval: 2 ms, rtol: 1e-10, atol: 1e-12,
+             solver: cvode_c}
+"""
+
+
+def test_the_c_loop_s_outputs_in_the_time_domain(netlist, caplog):
+    """A discrete PI (time domain) on the C path: its inputs (a step in time, the
+    speed) from the C loop's outputs, exactly the compiled map's, and the closed loop
+    as with CasADi's CVODES."""
+    caplog.set_level(logging.WARNING, logger="cdasys")
+    f = netlist("pi.yaml", PI_LOOP)
+    sim = cdasys.load(f).simulator(progress=False)
+    _path(sim, caplog)
+    r = sim.run()
+    _same_run_outputs(sim)
+    ref = cdasys.load(f, {"experiment.solver": "cvodes"}).simulate(progress=False)
+    assert abs(r["J.w"][-1]) > 10.0
+    assert np.max(np.abs(r["J.w"] - ref["J.w"])) < 1e-7 * 100
+
+
+def _same_run_outputs(sim) -> None:
+    """Every stored segment's run-time outputs equal the compiled map's from its states
+    (on CasADi's path, the fallback, they are the map's by construction)."""
+    assert sim.run_names and len(sim._segs) > 3
+    for g in sim._segs[1:]:
+        ref = sim.out_run(g["x"][:len(sim.dae.x)], g["z"], sim._p_out, g["d"], g["t"])
+        assert np.array_equal(g["run"], ref)
+
+
 def test_without_sundials_it_says_so_and_runs_with_casadi(netlist, caplog, monkeypatch):
     """No SUNDIALS library: one warning that names the package, and the run integrated
     by CasADi's CVODES (the same result as asking for cvodes)."""
