@@ -10,7 +10,8 @@ time is a state.
 
 What runs in Python per segment is small: the integrator call (numpy arrays in place,
 CasADi's buffer interface), the run-time outputs (only the signals that the blocks and
-events read, one compiled call per segment), the events and blocks due at its end. The
+events read, one compiled call per segment; on the cvode_c path computed in its C loop),
+the events and blocks due at its end. The
 signals of the result are computed once, after the run, from the stored states (one
 compiled call per segment, `outputs.py`). Between segments the blocks are called in
 netlist order with their inputs at the instant and buffers of them over the interval
