@@ -35,11 +35,8 @@ from typing import Any
 
 import numpy as np
 
-from cdasys.components.mhsg.controller import (
-    MHSGController,
-    limit_aware_objective,
-    slider_crank_torque,
-)
+from cdasys.components.mhsg.controller import MHSGController, slider_crank_torque
+from cdasys.components.mhsg.limit_aware import limit_aware_objective
 
 RATIO = 2.67
 

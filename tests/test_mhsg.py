@@ -419,7 +419,7 @@ def test_limit_aware_qp_against_ipopt(case):
     worse than IPOPT's beyond round-off, the set-point within 1e-6 of the largest limit
     (the directions IPOPT leaves least determined are the firing orders, weighted only by
     the small `weight`), and the limits hold exactly in floating point."""
-    from cdasys.components.mhsg.controller import LimitAwareQP
+    from cdasys.components.mhsg.limit_aware import LimitAwareQP
     name, n_cyl, T, L, a = case
     u, info = LimitAwareQP(len(T), n_cyl).solve(T, L, a, RATIO, 1e-4)
     assert info["converged"]
@@ -440,7 +440,7 @@ def test_limit_aware_qp_warm_start_and_fallback_give_the_same_optimum():
     warm start with the optimal sets (one PDAS step), a warm start with the sets of
     another trace, and the BVLS fallback (PDAS given no steps): the answer does not
     depend on the path, only the work does."""
-    from cdasys.components.mhsg.controller import LimitAwareQP
+    from cdasys.components.mhsg.limit_aware import LimitAwareQP
     _, n_cyl, T, L, a = QP_CASES[0]
     qp = LimitAwareQP(len(T), n_cyl)
     u0, i0 = qp.solve(T, L, a, RATIO, 1e-4)
@@ -463,8 +463,8 @@ def test_limit_aware_qp_without_limits_is_the_general_target():
     firing orders of the engine torque (the general target) up to the small weight: the
     deviation left is below 1e-3 of the engine's (w = 1e-4 against |d_h|^2 >= 1 for
     n_cyl = 6)."""
-    from cdasys.components.mhsg.controller import LimitAwareQP, lag_response
     from cdasys.components.mhsg.indices import firing_mean
+    from cdasys.components.mhsg.limit_aware import LimitAwareQP, lag_response
     for n_cyl, deac in ((3, (1,)), (4, (0, 2)), (6, (0, 2, 4))):
         T = _crank_torque(n_cyl, deac).reshape(-1, 4).mean(axis=1)
         a = 0.9
@@ -479,7 +479,8 @@ def test_limit_aware_method_of_the_block():
     """`MHSGController.limit_aware` on the 0.5 deg grid: the QP on the 2 deg block means
     (block minima of the limits), linear between the 2 deg values, within the fine-grid
     limits; its second call is warm-started from the first's sets (one PDAS step)."""
-    from cdasys.components.mhsg.controller import LimitAwareQP, MHSGController
+    from cdasys.components.mhsg.controller import MHSGController
+    from cdasys.components.mhsg.limit_aware import LimitAwareQP
     c = MHSGController("ctrl", {"method": "limit_aware", "period": 4 * math.pi,
                                 "period_unit": "rad"})
     c.check_parameters()

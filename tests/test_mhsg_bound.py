@@ -63,7 +63,7 @@ def test_zero_lag_bound_against_the_limit_aware_qp_without_lag():
     """The limit-aware controller's QP (banded PDAS) with the lag gone (a -> 0: the
     response is the set-point one sample later) reaches the same optimal torque
     deviation: an independent solver of the same problem."""
-    from cdasys.components.mhsg.controller import LimitAwareQP, lag_response
+    from cdasys.components.mhsg.limit_aware import LimitAwareQP, lag_response
     T, L = _cda_like(360, 4, seed=3)
     w = 1e-6
     u = zero_lag_profile(T, L, RATIO, 4, weight=w)

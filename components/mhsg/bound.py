@@ -86,7 +86,7 @@ def lag_profile(T: np.ndarray, L: np.ndarray, ratio: float, a: float, n_cyl: int
     """The set-point u and the MHSG response y = G u of the lag bound (module docstring)
     for the lag factor a = exp(-dt / tau) of one sample dt of the grid of T (a length
     that `LimitAwareQP` takes: a multiple of n_cyl with at least 3 per interval)."""
-    from .controller import LimitAwareQP, lag_response
+    from .limit_aware import LimitAwareQP, lag_response
     qp = LimitAwareQP(len(T), n_cyl)
     u, _ = qp.solve(np.asarray(T, dtype=float), np.asarray(L, dtype=float), a,
                     float(ratio), float(weight))
