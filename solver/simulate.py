@@ -342,7 +342,7 @@ class Simulator(SegmentIntegration):
         """Keep a segment's points; with `run`, its run-time outputs: those the C
         integrator computed in its loop (`run_c`), else one compiled call here."""
         seg = {"s": s, "t": t, "x": xs, "z": zs, "d": d}
-        if run and run_c is not None and run_c.shape == (len(self.run_names), len(s)):
+        if run and run_c is not None:
             seg["run"] = run_c
         elif run:
             t_o = _time.perf_counter()

@@ -169,3 +169,49 @@ def shared(tmp_path_factory, worker_id):
 def cli_session():
     """The cdasys command, for session-scoped fixtures."""
     return run_cli
+
+
+#: a discrete PI holding an inertia's speed against a viscous load (time domain), a
+#: template of {T} (period and output interval), {k}, {Ti}, {J}, {b}, {stop}
+PI_LOOP = """
+description: A discrete PI holds the speed of an inertia against a viscous load.
+components:
+  setpoint: {{type: Step, params: {{height: 100 rad/s, start_time: 0 s}}}}
+  pi: {{type: DiscretePI, params: {{period: {T} s, k: {k} N*m*s/rad, Ti: {Ti} s,
+                                 u_unit: rad/s, y_unit: N*m}}}}
+  motor: {{type: Torque}}
+  J: {{type: Inertia, params: {{J: {J} kg*m^2}}}}
+  load: {{type: Damper, params: {{d: {b} N*m*s/rad}}}}
+  ground: {{type: Fixed}}
+  speed: {{type: SpeedSensor}}
+connections:
+  - [setpoint.y, pi.u_s]
+  - [speed.w, pi.u_m]
+  - [pi.y, motor.tau]
+  - [motor.flange, J.flange_a, speed.flange]
+  - [J.flange_b, load.flange_a]
+  - [load.flange_b, ground.flange]
+experiment: {{stop_time: {stop} s, output_interval: {T} s, rtol: 1e-10, atol: 1e-12}}
+"""
+
+
+@pytest.fixture
+def pi_loop() -> str:
+    """The PI loop netlist template above (tests/test_sampled.py, test_cvode_c.py)."""
+    return PI_LOOP
+
+
+@pytest.fixture
+def published_fmep():
+    """Sandoval and Heywood's FMEP [bar] of the paper's engine at a run's speed and mean
+    manifold pressure, from its summary's engine section
+    (components/engine/friction_model.py)."""
+    import math
+
+    from cdasys.components.engine.friction_model import ENGINE_DESIGN, sandoval_heywood_fmep
+
+    def fmep(e: dict) -> float:
+        p = sum(v["value"] for v in e["MAP"].values()) / len(e["MAP"]) * 1e5
+        w = e["speed"]["value"] * 2 * math.pi / 60
+        return float(sandoval_heywood_fmep(ENGINE_DESIGN, w, p)["total"]) / 1e5
+    return fmep

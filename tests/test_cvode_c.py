@@ -94,39 +94,18 @@ def test_the_c_loop_s_run_time_outputs_are_the_compiled_map_s(models, caplog):
     _same_run_outputs(sim)
 
 
-PI_LOOP = """
-components:
-  setpoint: {type: Step, params: {height: 100 rad/s, start_time: 0.05 s}}
-  pi: {type: DiscretePI, params: {period: 10 ms, k: 0.4 N*m*s/rad, Ti: 0.15 s,
-                                 u_unit: rad/s, y_unit: N*m}}
-  motor: {type: Torque}
-  J: {type: Inertia, params: {J: 0.2 kg*m^2}}
-  load: {type: Damper, params: {d: 0.05 N*m*s/rad}}
-  ground: {type: Fixed}
-  speed: {type: SpeedSensor}
-connections:
-  - [setpoint.y, pi.u_s]
-  - [speed.w, pi.u_m]
-  - [pi.y, motor.tau]
-  - [motor.flange, J.flange_a, speed.flange]
-  - [J.flange_b, load.flange_a]
-  - [load.flange_b, ground.flange]
-experiment: {stop_time: 0.4 s, output_interval: 2 ms, rtol: 1e-10, atol: 1e-12,
-             solver: cvode_c}
-"""
-
-
-def test_the_c_loop_s_outputs_in_the_time_domain(netlist, caplog):
+def test_the_c_loop_s_outputs_in_the_time_domain(netlist, caplog, pi_loop):
     """A discrete PI (time domain) on the C path: its inputs (a step in time, the
     speed) from the C loop's outputs, exactly the compiled map's, and the closed loop
     as with CasADi's CVODES."""
     caplog.set_level(logging.WARNING, logger="cdasys")
-    f = netlist("pi.yaml", PI_LOOP)
-    sim = cdasys.load(f).simulator(progress=False)
+    f = netlist("pi.yaml", pi_loop.format(T=0.01, k=0.4, Ti=0.15, J=0.2, b=0.05, stop=0.4))
+    ov = {"setpoint.start_time": "0.05 s", "experiment.output_interval": "2 ms"}
+    sim = cdasys.load(f, {**ov, "experiment.solver": "cvode_c"}).simulator(progress=False)
     _path(sim, caplog)
     r = sim.run()
     _same_run_outputs(sim)
-    ref = cdasys.load(f, {"experiment.solver": "cvodes"}).simulate(progress=False)
+    ref = cdasys.load(f, {**ov, "experiment.solver": "cvodes"}).simulate(progress=False)
     assert abs(r["J.w"][-1]) > 10.0
     assert np.max(np.abs(r["J.w"] - ref["J.w"])) < 1e-7 * 100
 

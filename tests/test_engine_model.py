@@ -8,18 +8,6 @@ import pytest
 import cdasys
 
 
-def _sandoval_heywood(s: dict) -> float:
-    """Sandoval and Heywood's FMEP [bar] of the paper's engine at the run's speed and
-    mean manifold pressure (components/engine/friction_model.py)."""
-    import math
-
-    from cdasys.components.engine.friction_model import ENGINE_DESIGN, sandoval_heywood_fmep
-    e = s["engine"]
-    p = sum(v["value"] for v in e["MAP"].values()) / len(e["MAP"]) * 1e5
-    w = e["speed"]["value"] * 2 * math.pi / 60
-    return float(sandoval_heywood_fmep(ENGINE_DESIGN, w, p)["total"]) / 1e5
-
-
 def test_converges_to_the_target(normal_run):
     s, _ = normal_run
     e = s["engine"]
@@ -28,7 +16,7 @@ def test_converges_to_the_target(normal_run):
     assert e["speed"]["value"] == pytest.approx(1000.0, rel=1e-3)
 
 
-def test_in_the_range_of_a_real_engine(normal_run):
+def test_in_the_range_of_a_real_engine(normal_run, published_fmep):
     """models/normal.yaml at 1000 rpm, 2 bar against the bands of a 1.6 L GDI engine at
     that point. Sources of the bands (read before the run):
     - BSFC 380-460 g/kWh: a part-load brake efficiency of about 20 % (FEV energy split,
@@ -53,7 +41,7 @@ def test_in_the_range_of_a_real_engine(normal_run):
     assert 700 <= e["exhaust_temperature"]["value"] <= 950
     assert 0.6 <= e["FMEP"]["value"] <= 1.0
     # and the engine's Chen-Flynn friction is the published model's at this point
-    assert e["FMEP"]["value"] == pytest.approx(_sandoval_heywood(s), abs=0.05)
+    assert e["FMEP"]["value"] == pytest.approx(published_fmep(e), abs=0.05)
     assert e["lambda"]["value"] == pytest.approx(1.0, abs=0.02)
     for name, c in s["cylinders"].items():
         v = {k: c[k]["value"] for k in c}

@@ -145,18 +145,12 @@ def test_in_the_range_of_a_real_engine(point_runs, point, quantity, lo, hi):
 
 
 @pytest.mark.parametrize("point", POINTS)
-def test_the_friction_is_the_published_model_s(point_runs, point):
+def test_the_friction_is_the_published_model_s(point_runs, point, published_fmep):
     """The engine's Chen-Flynn FMEP (fitted once to Sandoval and Heywood's model, SAE
     2003-01-0725, over its map) is within 0.05 bar of that model at the run's own speed
     and manifold pressure."""
-    import math
-
-    from cdasys.components.engine.friction_model import ENGINE_DESIGN, sandoval_heywood_fmep
     e = point_runs[point]["engine"]
-    p = sum(v["value"] for v in e["MAP"].values()) / len(e["MAP"]) * 1e5
-    w = e["speed"]["value"] * 2 * math.pi / 60
-    ref = float(sandoval_heywood_fmep(ENGINE_DESIGN, w, p)["total"]) / 1e5
-    assert e["FMEP"]["value"] == pytest.approx(ref, abs=0.05)
+    assert e["FMEP"]["value"] == pytest.approx(published_fmep(e), abs=0.05)
 
 
 @pytest.mark.parametrize("point", POINTS)

@@ -12,31 +12,10 @@ import cdasys
 
 ct = pytest.importorskip("control")
 
-PI_LOOP = """
-description: A discrete PI holds the speed of an inertia against a viscous load.
-components:
-  setpoint: {{type: Step, params: {{height: 100 rad/s, start_time: 0 s}}}}
-  pi: {{type: DiscretePI, params: {{period: {T} s, k: {k} N*m*s/rad, Ti: {Ti} s,
-                                 u_unit: rad/s, y_unit: N*m}}}}
-  motor: {{type: Torque}}
-  J: {{type: Inertia, params: {{J: {J} kg*m^2}}}}
-  load: {{type: Damper, params: {{d: {b} N*m*s/rad}}}}
-  ground: {{type: Fixed}}
-  speed: {{type: SpeedSensor}}
-connections:
-  - [setpoint.y, pi.u_s]
-  - [speed.w, pi.u_m]
-  - [pi.y, motor.tau]
-  - [motor.flange, J.flange_a, speed.flange]
-  - [J.flange_b, load.flange_a]
-  - [load.flange_b, ground.flange]
-experiment: {{stop_time: {stop} s, output_interval: {T} s, rtol: 1e-10, atol: 1e-12}}
-"""
 
-
-def test_discrete_pi_against_python_control(netlist):
+def test_discrete_pi_against_python_control(netlist, pi_loop):
     T, k, Ti, J, b, stop = 0.01, 0.4, 0.15, 0.2, 0.05, 1.5
-    f = netlist("pi.yaml", PI_LOOP.format(T=T, k=k, Ti=Ti, J=J, b=b, stop=stop))
+    f = netlist("pi.yaml", pi_loop.format(T=T, k=k, Ti=Ti, J=J, b=b, stop=stop))
     r = cdasys.load(f).simulate()
     # independent reference: the plant discretised exactly (zero-order hold) and the
     # controller y_k = k (e_k + T/Ti sum_{j<=k} e_j) as a transfer function in z
@@ -55,9 +34,9 @@ def test_discrete_pi_against_python_control(netlist):
     assert inner.sum() == 0 or np.all(np.isfinite(y[inner]))
 
 
-def test_held_output_changes_only_at_samples(netlist):
+def test_held_output_changes_only_at_samples(netlist, pi_loop):
     T = 0.01
-    f = netlist("pi.yaml", PI_LOOP.format(T=T, k=0.4, Ti=0.15, J=0.2, b=0.05, stop=0.2)
+    f = netlist("pi.yaml", pi_loop.format(T=T, k=0.4, Ti=0.15, J=0.2, b=0.05, stop=0.2)
                 .replace("output_interval: 0.01 s", "output_interval: 0.001 s"))
     r = cdasys.load(f).simulate()
     y, t = r["pi.y"], r.time
